@@ -1,0 +1,66 @@
+#pragma once
+// The online decision step as the session loop runs it (method.md §3–4, §7): raw chunks are
+// filtered causally with state carried between chunks; every step (0.5 s) the latest window
+// is scored by CCA against every stimulus frequency and the mean PSD α is taken at the
+// predicted frequency, giving the features [ρ, α] the brightness model needs.
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "reach/core/cca.hpp"
+#include "reach/core/filter.hpp"
+
+namespace reach::core {
+
+struct OnlineDecoderParams {
+  std::vector<double> frequencies_hz{7.0, 8.0, 9.0, 12.0};  // classes 1..4: up, right, down, left
+  int n_harmonics = 5;
+  double srate_hz = 512.0;
+  int n_channels = 9;
+  double window_s = 1.0;             // d, 0.5–4 s
+  int bandpass_order = 4;            // Butterworth prototype order (8 poles)
+  double bandpass_low_hz = 5.0;
+  double bandpass_high_hz = 60.0;
+  double notch_hz = 50.0;            // ≤ 0 disables the notch
+  double notch_q = 35.0;
+};
+
+struct Decision {
+  int class_index = -1;        // argmax ρ
+  Eigen::VectorXd rho;         // (n_frequencies) canonical correlations
+  double alpha = 0.0;          // mean PSD at the predicted frequency, (signal units)² / Hz
+  std::int64_t end_sample = 0; // one past the last sample of the window, in stream samples
+};
+
+class OnlineDecoder {
+public:
+  explicit OnlineDecoder(OnlineDecoderParams params);
+
+  // chunk: (n_channels, n) raw samples, the next n of the stream. The first chunk primes the
+  // filter state with its first sample (no start-up step from a DC offset).
+  void push(const Eigen::MatrixXd& chunk);
+  bool ready() const { return seen_ >= window_n_; }
+  // Scores the latest window; throws Error("core.not_ready") before a full window arrived.
+  Decision decide() const;
+
+  std::int64_t samples_seen() const { return seen_; }
+  int window_samples() const { return static_cast<int>(window_n_); }
+  const OnlineDecoderParams& params() const { return params_; }
+  void reset();
+
+private:
+  OnlineDecoderParams params_;
+  StreamingFilter filter_;
+  CcaReferenceSet refs_;
+  Eigen::Index window_n_;
+  Eigen::MatrixXd ring_;        // (n_channels, window_n) filtered samples, circular
+  Eigen::Index head_ = 0;       // next column to write
+  std::int64_t seen_ = 0;
+  Eigen::MatrixXd filtered_;    // scratch for one chunk
+  mutable Eigen::MatrixXd window_;  // scratch: the latest window in time order
+};
+
+Sos online_preprocessing(const OnlineDecoderParams& params);
+
+}  // namespace reach::core

@@ -1,0 +1,11 @@
+#include "reach/core/errors.hpp"
+
+namespace reach {
+
+InvalidArgument::InvalidArgument(std::string_view param, std::string_view got, std::string_view allowed)
+    : Error("core.invalid_argument",
+            std::string(param) + " = " + std::string(got) + " is not allowed (expected " +
+                std::string(allowed) + ")"),
+      param_(param) {}
+
+}  // namespace reach

@@ -1,0 +1,60 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# reach_test(NAME SOURCES... LIBS... LABELS...): one gtest binary, its cases
+# discovered into CTest with the given labels (unit, integration, needs_data, slow).
+function(reach_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_compile_definitions(${name} PRIVATE
+    REACH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    REACH_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+  # gtest_discover_tests(PROPERTIES LABELS a;b) keeps only the first label, so the labels
+  # are applied after discovery by a CTest include file.
+  gtest_discover_tests(${name}
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    DISCOVERY_TIMEOUT 60
+    TEST_LIST ${name}_TESTS)
+  set(labels_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+  file(WRITE ${labels_file}
+    "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${T_LABELS}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_file})
+endfunction()
+
+# --- core (no data needed) ---
+reach_test(test_core
+  SOURCES unit/test_errors.cpp unit/test_filter.cpp unit/test_cca.cpp unit/test_psd.cpp
+          unit/test_itr.cpp unit/test_decoders.cpp unit/test_online.cpp unit/test_golden.cpp
+  LIBS reach_core nlohmann_json::nlohmann_json
+  LABELS unit)
+
+# --- recording readers ---
+reach_test(test_eeg
+  SOURCES unit/test_eeg_readers.cpp
+  LIBS reach_eeg PkgConfig::MATIO
+  LABELS unit)
+reach_test(test_exo_data
+  SOURCES integration/test_exo_data.cpp
+  LIBS reach_eeg
+  LABELS "integration;needs_data")
+
+# --- offline evaluation on the real data set ---
+reach_test(test_eval
+  SOURCES unit/test_offline_eval.cpp
+  LIBS reach_eval
+  LABELS unit)
+reach_test(test_eval_data
+  SOURCES integration/test_eval_published.cpp
+  LIBS reach_eval
+  LABELS "integration;needs_data;slow")
+
+# --- the command-line program and the deployment files ---
+add_test(NAME cli.eval_json_on_dataset
+  COMMAND ${CMAKE_COMMAND} -DREACH=$<TARGET_FILE:reach> -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_eval.cmake)
+set_tests_properties(cli.eval_json_on_dataset PROPERTIES LABELS "integration;needs_data")
+add_test(NAME deploy.docker_compose_config
+  COMMAND docker-compose -f ${PROJECT_SOURCE_DIR}/docker-compose.yml config -q)
+set_tests_properties(deploy.docker_compose_config PROPERTIES LABELS "unit")

@@ -1,0 +1,42 @@
+# Runs `reach eval --json` on the real data set (the authors' protocol, two subjects) and
+# checks the documented JSON shape and the published accuracies of those subjects.
+if(DEFINED ENV{REACH_DATA_DIR})
+  set(data "$ENV{REACH_DATA_DIR}/ssvep-exo-kalunga2016")
+else()
+  set(data "${SOURCE_DIR}/../shared/data/ssvep-exo-kalunga2016")
+endif()
+if(NOT EXISTS "${data}/sessions.csv")
+  message(FATAL_ERROR "real-EEG data set not found at ${data}: set REACH_DATA_DIR (see README), "
+                      "or leave this test out with `ctest -LE needs_data`")
+endif()
+execute_process(COMMAND "${REACH}" eval --dataset "${data}" --protocol lin2007 --subjects 01,03 --json --quiet
+                OUTPUT_VARIABLE out ERROR_VARIABLE err RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "reach eval failed (${rc}): ${err}")
+endif()
+string(JSON method GET "${out}" method)
+string(JSON window GET "${out}" window_s)
+string(JSON n_subjects LENGTH "${out}" subjects)
+string(JSON s1 GET "${out}" subjects 0 subject)
+string(JSON s1_n GET "${out}" subjects 0 n)
+string(JSON s1_correct GET "${out}" subjects 0 correct)
+string(JSON s3_correct GET "${out}" subjects 1 correct)
+string(JSON s1_itr GET "${out}" subjects 0 itr_bits_per_min)
+string(JSON mean GET "${out}" mean_accuracy)
+if(NOT method STREQUAL "cca" OR NOT window EQUAL 4 OR NOT n_subjects EQUAL 2 OR NOT s1 STREQUAL "01")
+  message(FATAL_ERROR "unexpected JSON: ${out}")
+endif()
+# Published (Lin CCA column of the data set's README): S1 44/48 (16.32 bits/min), S3 48/48.
+if(NOT s1_n EQUAL 48 OR NOT s1_correct EQUAL 44 OR NOT s3_correct EQUAL 48)
+  message(FATAL_ERROR "published accuracies not reproduced: S1 ${s1_correct}/${s1_n}, S3 ${s3_correct}/48\n${out}")
+endif()
+if(s1_itr LESS 16.31 OR s1_itr GREATER 16.33)
+  message(FATAL_ERROR "S1 ITR ${s1_itr} bits/min, published 16.32")
+endif()
+# A bad option is a clear error naming it, exit status 2.
+execute_process(COMMAND "${REACH}" eval --dataset "${data}" --method lda --quiet
+                OUTPUT_VARIABLE out2 ERROR_VARIABLE err2 RESULT_VARIABLE rc2)
+if(NOT rc2 EQUAL 2 OR NOT err2 MATCHES "--method")
+  message(FATAL_ERROR "bad --method gave rc=${rc2}: ${err2}")
+endif()
+message(STATUS "reach eval: S1 ${s1_correct}/${s1_n}, S3 ${s3_correct}/48, mean ${mean}")
