@@ -32,6 +32,9 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 pkg_check_modules(BIOSIG REQUIRED IMPORTED_TARGET libbiosig)
 
+if(EXISTS ${PROJECT_SOURCE_DIR}/sim/CMakeLists.txt)
+  add_subdirectory(sim)   # reach_sim: the UR5 in Bullet, its controller and robot adapters
+endif()
 add_subdirectory(server)
 
 if(REACH_BUILD_TESTS)

@@ -4,3 +4,9 @@ find_package(benchmark REQUIRED)
 
 add_executable(reach_bench bench_core.cpp)
 target_link_libraries(reach_bench PRIVATE reach_core benchmark::benchmark)
+
+# Modules add their own benchmark executables in bench/<module>_bench.cmake.
+file(GLOB module_bench_files ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cmake)
+foreach(f ${module_bench_files})
+  include(${f})
+endforeach()

@@ -23,6 +23,12 @@ function(reach_test name)
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_file})
 endfunction()
 
+# Modules register their own tests in tests/<module>_tests.cmake (reach_test is visible there).
+file(GLOB module_test_files ${CMAKE_CURRENT_SOURCE_DIR}/*_tests.cmake)
+foreach(f ${module_test_files})
+  include(${f})
+endforeach()
+
 # --- core (no data needed) ---
 reach_test(test_core
   SOURCES unit/test_errors.cpp unit/test_filter.cpp unit/test_cca.cpp unit/test_psd.cpp

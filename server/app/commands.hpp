@@ -10,6 +10,7 @@ class App;
 namespace reach::app {
 
 using Runner = std::function<int()>;
+// Each sub-command lives in its own <name>_command.cpp and is listed in main.cpp.
 Runner add_eval_command(CLI::App& app);
 
 }  // namespace reach::app

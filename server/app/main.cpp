@@ -1,5 +1,7 @@
 // reach: the SSVEP Reach command-line program.
 #include <iostream>
+#include <map>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
@@ -14,14 +16,17 @@ int main(int argc, char** argv) {
   CLI::App app{"SSVEP Reach: brain-controlled robot reaching (SSVEP decoding, velocity modulation)"};
   app.set_version_flag("--version", REACH_VERSION);
   app.require_subcommand(1);
-  const reach::app::Runner run_eval = reach::app::add_eval_command(app);
+  // One entry per sub-command: its name and the runner its add_*_command returned.
+  std::map<std::string, reach::app::Runner> commands;
+  commands["eval"] = reach::app::add_eval_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
   try {
-    if (app.got_subcommand("eval")) return run_eval();
+    for (const auto& [name, run] : commands)
+      if (app.got_subcommand(name)) return run();
   } catch (const reach::Error& e) {
     std::cerr << "reach: error [" << e.code() << "]: " << e.what() << "\n";
     return 2;
