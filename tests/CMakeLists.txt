@@ -49,7 +49,7 @@ reach_test(test_exo_data
 # --- offline evaluation on the real data set ---
 reach_test(test_eval
   SOURCES unit/test_offline_eval.cpp
-  LIBS reach_eval
+  LIBS reach_eval PkgConfig::MATIO
   LABELS unit)
 reach_test(test_eval_data
   SOURCES integration/test_eval_published.cpp

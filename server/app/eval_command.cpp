@@ -1,4 +1,5 @@
 // `reach eval`: offline evaluation of a decoder on the shared real-EEG data set.
+#include <cmath>
 #include <cstdlib>
 #include <iostream>
 #include <memory>
@@ -17,6 +18,7 @@ namespace {
 struct EvalArgs {
   std::string dataset, protocol = "plain", subjects, method, window, offset, offset_from, harmonics, frequencies,
       classes, bandpass, highpass, notch, filtering, filter_scope;
+  std::string mat_variable, mat_axes, mat_frequencies, mat_channels, srate, onset_sample;
   int threads = 0;
   bool json = false, drop_duplicates = false, quiet = false;
 };
@@ -34,14 +36,20 @@ std::string default_dataset() {
   return std::string(env && *env ? env : "../shared/data") + "/ssvep-exo-kalunga2016";
 }
 
-double parse_seconds(const char* option, const std::string& s) {
+double parse_number(const char* option, const std::string& s, const char* what = "a number") {
   try {
     std::size_t used = 0;
     const double v = std::stod(s, &used);
     if (used == s.size()) return v;
   } catch (const std::exception&) {
   }
-  throw InvalidArgument(option, "'" + s + "'", "a number of seconds");
+  throw InvalidArgument(option, "'" + s + "'", what);
+}
+
+int parse_integer(const char* option, const std::string& s) {
+  const double v = parse_number(option, s, "an integer");
+  if (v != std::floor(v) || std::abs(v) > 1e9) throw InvalidArgument(option, "'" + s + "'", "an integer");
+  return static_cast<int>(v);
 }
 
 int run(const EvalArgs& a) {
@@ -53,11 +61,11 @@ int run(const EvalArgs& a) {
   // Explicit options override the protocol preset.
   if (!a.subjects.empty()) o.subjects = split_list(a.subjects);
   if (!a.method.empty()) o.method = eval::parse_method(a.method);
-  if (!a.window.empty()) o.window_s = parse_seconds("--window", a.window);
-  if (!a.offset.empty()) o.offset_s = parse_seconds("--offset", a.offset);
+  if (!a.window.empty()) o.window_s = parse_number("--window", a.window, "a number of seconds");
+  if (!a.offset.empty()) o.offset_s = parse_number("--offset", a.offset, "a number of seconds");
   if (!a.offset_from.empty()) o.offset_from = eval::parse_offset_from(a.offset_from);
   if (!a.harmonics.empty()) {
-    o.n_harmonics = static_cast<int>(parse_seconds("--harmonics", a.harmonics));
+    o.n_harmonics = parse_integer("--harmonics", a.harmonics);
     o.allow_aliased_harmonics = a.protocol == "lin2007";
   }
   if (!a.frequencies.empty()) o.frequencies = eval::parse_frequency_set(a.frequencies);
@@ -67,6 +75,13 @@ int run(const EvalArgs& a) {
   if (!a.notch.empty()) o.notch = eval::parse_notch("--notch", a.notch);
   if (!a.filtering.empty()) o.filtering = eval::parse_filtering(a.filtering);
   if (!a.filter_scope.empty()) o.filter_scope = eval::parse_filter_scope(a.filter_scope);
+  if (!a.mat_variable.empty()) o.mat.variable = a.mat_variable;
+  if (!a.mat_axes.empty()) o.mat.axes = a.mat_axes;
+  for (const auto& f : split_list(a.mat_frequencies)) o.mat.frequencies_hz.push_back(parse_number("--mat-frequencies", f));
+  for (const auto& c : split_list(a.mat_channels))
+    o.mat.channels.push_back(parse_integer("--mat-channels", c));
+  if (!a.srate.empty()) o.mat.srate_hz = parse_number("--srate", a.srate);
+  if (!a.onset_sample.empty()) o.mat.onset_sample = parse_integer("--onset-sample", a.onset_sample);
   o.drop_duplicates = a.drop_duplicates;
   o.threads = a.threads;
   const bool show_progress = !a.quiet && isatty(STDERR_FILENO);
@@ -88,7 +103,9 @@ int run(const EvalArgs& a) {
 Runner add_eval_command(CLI::App& app) {
   auto args = std::make_shared<EvalArgs>();
   CLI::App* cmd = app.add_subcommand("eval", "Offline evaluation of a decoder on the shared real-EEG data set");
-  cmd->add_option("--dataset", args->dataset, "Data set folder (default $REACH_DATA_DIR/ssvep-exo-kalunga2016)");
+  cmd->add_option("--dataset", args->dataset,
+                  "Data set folder in the shared layout (default $REACH_DATA_DIR/ssvep-exo-kalunga2016), or a .mat "
+                  "epoch tensor (then --mat-*, --srate and --onset-sample describe it)");
   cmd->add_option("--protocol", args->protocol,
                   "Preset the other options: plain (5 harmonics, 6-90 Hz band-pass + notch, cue + 2 s, 2 s) or "
                   "lin2007 (the authors' CCA protocol behind the published accuracies)")
@@ -106,6 +123,13 @@ Runner add_eval_command(CLI::App& app) {
   cmd->add_option("--notch", args->notch, "HZ[:Q] IIR notch, or off");
   cmd->add_option("--filtering", args->filtering, "zero-phase | causal");
   cmd->add_option("--filter-scope", args->filter_scope, "session (filter each continuous recording) | epoch (each window)");
+  cmd->add_option("--mat-variable", args->mat_variable, ".mat data set: the 4-D variable (default data)");
+  cmd->add_option("--mat-axes", args->mat_axes,
+                  ".mat data set: axis order, e.g. channels,samples,targets,blocks (Tsinghua benchmark, the default)");
+  cmd->add_option("--mat-frequencies", args->mat_frequencies, ".mat data set: stimulus frequency of each target, Hz");
+  cmd->add_option("--mat-channels", args->mat_channels, ".mat data set: 1-based channel numbers to keep");
+  cmd->add_option("--srate", args->srate, ".mat data set: sampling rate, Hz");
+  cmd->add_option("--onset-sample", args->onset_sample, ".mat data set: stimulation onset in each epoch, samples");
   cmd->add_flag("--drop-duplicates", args->drop_duplicates, "Leave out sessions flagged as duplicate data");
   cmd->add_option("--threads", args->threads, "Worker threads (default: one per core)");
   cmd->add_flag("--json", args->json, "Print one JSON object instead of a table");

@@ -199,3 +199,87 @@ TEST(EvalProtocols, Lin2007_IsTheAuthorsCcaScript) {
 }
 
 }  // namespace
+
+// A Tsinghua-benchmark-shaped .mat file: data(channels, samples, targets, blocks) at 250 Hz,
+// stimulation from sample 125, phase-locked (the same phase at onset in every block).
+#include <matio.h>
+
+namespace {
+
+class MatDataset : public ::testing::Test {
+protected:
+  static constexpr int kCh = 6, kSamples = 125 + 250, kTargets = 4, kBlocks = 4;
+  static constexpr double kMatFs = 250.0;
+  const std::vector<double> freqs{8.0, 10.0, 12.0, 15.0};
+
+  void SetUp() override {
+    path_ = fs::temp_directory_path() /
+            ("reach-eval-mat-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + ".mat");
+    std::vector<double> v(static_cast<std::size_t>(kCh) * kSamples * kTargets * kBlocks);
+    std::mt19937 rng(11);
+    std::normal_distribution<double> noise(0.0, 1.0);
+    for (int b = 0; b < kBlocks; ++b)
+      for (int t = 0; t < kTargets; ++t)
+        for (int s = 0; s < kSamples; ++s)
+          for (int c = 0; c < kCh; ++c) {
+            const double tt = (s - 125) / kMatFs;
+            const double ssvep = s >= 125 ? 0.4 * (1 + 0.2 * c) * std::sin(2 * std::numbers::pi * freqs[t] * tt + t) : 0.0;
+            // MATLAB column-major: c fastest, then s, t, b.
+            v[static_cast<std::size_t>(((b * kTargets + t) * kSamples + s) * kCh + c)] = ssvep + noise(rng);
+          }
+    mat_t* mat = Mat_CreateVer(path_.c_str(), nullptr, MAT_FT_MAT5);
+    ASSERT_NE(mat, nullptr);
+    std::size_t dims[4] = {kCh, kSamples, kTargets, kBlocks};
+    matvar_t* var = Mat_VarCreate("data", MAT_C_DOUBLE, MAT_T_DOUBLE, 4, dims, v.data(), 0);
+    ASSERT_NE(var, nullptr);
+    ASSERT_EQ(Mat_VarWrite(mat, var, MAT_COMPRESSION_NONE), 0);
+    Mat_VarFree(var);
+    Mat_Close(mat);
+  }
+  void TearDown() override { fs::remove(path_); }
+
+  EvalOptions options() const {
+    EvalOptions o = plain_protocol(path_);
+    o.mat.frequencies_hz = freqs;
+    o.mat.srate_hz = kMatFs;
+    o.mat.onset_sample = 125;
+    o.offset_s = 0.0;
+    o.window_s = 1.0;
+    o.bandpass = BandSpec{6.0, 90.0, 4};
+    return o;
+  }
+  fs::path path_;
+};
+
+TEST_F(MatDataset, Cca_ScoresEveryEpochOfTheFile) {
+  const EvalResult r = evaluate(options());
+  ASSERT_EQ(r.subjects.size(), 1u);
+  EXPECT_EQ(r.subjects[0].n, kTargets * kBlocks);
+  EXPECT_GE(r.subjects[0].accuracy, 0.9);
+  EXPECT_EQ(r.frequencies_hz, freqs);
+}
+
+TEST_F(MatDataset, Etrca_LeavesOneBlockOut) {
+  EvalOptions o = options();
+  o.method = Method::etrca;
+  o.window_s = 0.5;
+  const EvalResult r = evaluate(o);
+  EXPECT_EQ(r.subjects[0].n, kTargets * kBlocks);
+  EXPECT_GE(r.subjects[0].accuracy, 0.9);
+}
+
+TEST_F(MatDataset, ChannelSelection_AndWindowPastTheEpoch_AreChecked) {
+  EvalOptions o = options();
+  o.mat.channels = {1, 3, 5};
+  EXPECT_EQ(evaluate(o).subjects[0].n, kTargets * kBlocks);
+  o.mat.channels = {0};
+  EXPECT_THROW(evaluate(o), reach::InvalidArgument);
+  o = options();
+  o.window_s = 2.0;  // only 1.5 s after the onset
+  EXPECT_THROW(evaluate(o), reach::InvalidArgument);
+  o = options();
+  o.mat.frequencies_hz = {8.0, 10.0};  // 4 targets in the file
+  EXPECT_THROW(evaluate(o), reach::Error);
+}
+
+}  // namespace

@@ -18,6 +18,7 @@
 #include "reach/core/errors.hpp"
 #include "reach/core/itr.hpp"
 #include "reach/eeg/exo_dataset.hpp"
+#include "reach/eeg/mat_reader.hpp"
 
 namespace reach::eval {
 namespace {
@@ -217,15 +218,10 @@ SessionEpochs cut_session(const eeg::ExoDataset& ds, const eeg::ExoSession& s, c
   return e;
 }
 
-SubjectResult evaluate_subject(const eeg::ExoDataset& ds, const std::string& subject, const EvalOptions& o,
-                               const std::vector<double>& freqs, int& skipped) {
-  const double fs = eeg::ExoDataset::kSrateHz;
-  const core::Sos sos = preprocessing_sos(o, fs);
-  std::vector<SessionEpochs> sessions;
-  for (const eeg::ExoSession* s : ds.sessions_of(subject)) {
-    if (o.drop_duplicates && s->duplicate) continue;
-    sessions.push_back(cut_session(ds, *s, o, sos, skipped));
-  }
+// Scores `sessions` (or blocks): every trial for training-free methods, leave-one-out folds
+// over the groups for trained ones.
+SubjectResult score_groups(const std::string& subject, const std::vector<SessionEpochs>& sessions,
+                           const EvalOptions& o, const std::vector<double>& freqs, double fs) {
   const int nc = static_cast<int>(freqs.size());
   SubjectResult r;
   r.subject = subject;
@@ -245,7 +241,7 @@ SubjectResult evaluate_subject(const eeg::ExoDataset& ds, const std::string& sub
     if (sessions.size() < 2)
       throw InvalidArgument("--method", to_string(o.method),
                             "a training-free method for subject " + subject +
-                                ", who has fewer than 2 sessions (leave-one-session-out needs 2)");
+                                ", who has fewer than 2 sessions or blocks (leave-one-out needs 2)");
     for (std::size_t test = 0; test < sessions.size(); ++test) {
       std::vector<Eigen::MatrixXd> train;
       std::vector<int> labels;
@@ -264,12 +260,70 @@ SubjectResult evaluate_subject(const eeg::ExoDataset& ds, const std::string& sub
   return r;
 }
 
+SubjectResult evaluate_subject(const eeg::ExoDataset& ds, const std::string& subject, const EvalOptions& o,
+                               const std::vector<double>& freqs, int& skipped) {
+  const double fs = eeg::ExoDataset::kSrateHz;
+  const core::Sos sos = preprocessing_sos(o, fs);
+  std::vector<SessionEpochs> sessions;
+  for (const eeg::ExoSession* s : ds.sessions_of(subject)) {
+    if (o.drop_duplicates && s->duplicate) continue;
+    sessions.push_back(cut_session(ds, *s, o, sos, skipped));
+  }
+  return score_groups(subject, sessions, o, freqs, fs);
+}
+
+// One .mat file = one subject; its blocks are the folds.
+EvalResult evaluate_mat(const EvalOptions& o) {
+  const MatInput& m = o.mat;
+  eeg::MatTensorOptions mo;
+  mo.variable = m.variable;
+  mo.axes = m.axes;
+  mo.frequencies_hz = m.frequencies_hz;
+  mo.srate_hz = m.srate_hz;
+  mo.onset_sample = m.onset_sample;
+  const eeg::Epochs ep = eeg::read_mat_tensor(o.dataset, mo);
+  const double fs = ep.srate_hz;
+  const long n_win = std::lround(o.window_s * fs), start = std::lround(o.offset_s * fs);
+  const long n_kept = ep.trials.empty() ? 0 : static_cast<long>(ep.trials.front().cols());
+  if (start < 0 || start + n_win > n_kept)
+    throw InvalidArgument("--offset/--window", detail::to_text(o.offset_s) + " s + " + detail::to_text(o.window_s) + " s",
+                          "a window inside the " + detail::to_text(n_kept / fs) + " s of each epoch after the onset");
+  std::vector<Eigen::Index> rows;
+  for (int c : m.channels) {
+    if (c < 1 || c > static_cast<int>(ep.trials.front().rows()))
+      throw InvalidArgument("--mat-channels", std::to_string(c),
+                            "channel numbers in [1, " + std::to_string(ep.trials.front().rows()) + "]");
+    rows.push_back(c - 1);
+  }
+  const core::Sos sos = preprocessing_sos(o, fs);
+  int n_blocks = 0;
+  for (int b : ep.blocks) n_blocks = std::max(n_blocks, b + 1);
+  std::vector<SessionEpochs> blocks(static_cast<std::size_t>(n_blocks));
+  for (std::size_t i = 0; i < ep.trials.size(); ++i) {
+    Eigen::MatrixXd x = ep.trials[i];
+    if (!rows.empty()) x = Eigen::MatrixXd(x(rows, Eigen::all));
+    const Eigen::MatrixXd w = apply_filter(sos, o.filtering, x).middleCols(start, n_win);
+    blocks[static_cast<std::size_t>(ep.blocks[i])].trials.push_back(w);
+    blocks[static_cast<std::size_t>(ep.blocks[i])].labels.push_back(ep.labels[i]);
+  }
+  EvalResult result;
+  result.options = o;
+  result.options.progress = nullptr;
+  result.frequencies_hz = ep.frequencies_hz;
+  result.subjects.push_back(score_groups(o.dataset.stem().string(), blocks, o, ep.frequencies_hz, fs));
+  result.mean_accuracy = result.subjects[0].accuracy;
+  result.mean_itr_bits_per_min = result.subjects[0].itr_bits_per_min;
+  if (o.progress) o.progress(1, 1, result.subjects[0].subject);
+  return result;
+}
+
 }  // namespace
 
 EvalResult evaluate(const EvalOptions& o) {
   require_within("--window", o.window_s, 0.1, 30.0);
   require_within("--offset", o.offset_s, -10.0, 30.0);
   require_within("--harmonics", o.n_harmonics, 1, 16);
+  if (o.dataset.extension() == ".mat") return evaluate_mat(o);
   if (o.classes.size() < 2) throw InvalidArgument("--classes", std::to_string(o.classes.size()) + " classes", ">= 2");
   const eeg::ExoDataset ds = eeg::ExoDataset::open(o.dataset);
 

@@ -50,8 +50,20 @@ std::optional<BandSpec> parse_band(const std::string& option, const std::string&
 std::optional<CutoffSpec> parse_cutoff(const std::string& option, const std::string& text);
 std::optional<NotchSpec> parse_notch(const std::string& option, const std::string& text);
 
+// A MATLAB 4-D epoch tensor as the data set (e.g. the Tsinghua benchmark: one file per
+// subject, `data` of channels × samples × targets × blocks at 250 Hz, stimulation from
+// sample 125). Its epochs are filtered one by one; trained methods leave one block out.
+struct MatInput {
+  std::string variable = "data";
+  std::string axes = "channels,samples,targets,blocks";
+  std::vector<double> frequencies_hz;  // one per target
+  double srate_hz = 0;
+  long onset_sample = 0;               // stimulation onset within each stored epoch
+  std::vector<int> channels;           // 1-based channel numbers to keep (empty: all)
+};
+
 struct EvalOptions {
-  std::filesystem::path dataset;          // folder with sessions.csv
+  std::filesystem::path dataset;          // folder with sessions.csv, or a .mat file (see mat)
   std::vector<std::string> subjects;      // empty: all
   Method method = Method::cca;
   double window_s = 2.0;                  // window length
@@ -68,6 +80,7 @@ struct EvalOptions {
   FilterScope filter_scope = FilterScope::session;
   bool drop_duplicates = false;           // leave out sessions flagged as duplicate data
   core::FilterBankParams filter_bank{};   // FBCCA / FB-TRCA sub-bands
+  MatInput mat{};                         // how to read `dataset` when it is a .mat file
   int threads = 0;                        // 0: one per core
   // Called after each subject (from worker threads, one call at a time).
   std::function<void(int done, int total, const std::string& subject)> progress;
