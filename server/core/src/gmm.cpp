@@ -1,0 +1,350 @@
+#include "reach/core/gmm.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <string>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include "reach/core/errors.hpp"
+
+namespace reach::core {
+
+std::uint64_t PortableRng::next_u64() {
+  std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ULL);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+double PortableRng::uniform() { return static_cast<double>(next_u64() >> 11) * 0x1.0p-53; }
+
+std::uint64_t PortableRng::below(std::uint64_t n) {
+  if (n == 0) throw InvalidArgument("n", "0", "> 0");
+  // Rejection keeps it unbiased and still platform-independent.
+  const std::uint64_t limit = std::numeric_limits<std::uint64_t>::max() - std::numeric_limits<std::uint64_t>::max() % n;
+  std::uint64_t r;
+  do r = next_u64();
+  while (r >= limit);
+  return r % n;
+}
+
+double PortableRng::normal() {
+  const double u1 = 1.0 - uniform();  // (0, 1]: log stays finite
+  const double u2 = uniform();
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+}
+
+namespace {
+
+struct Components {
+  Eigen::VectorXd weights;                   // (K)
+  Eigen::MatrixXd means;                     // (K, d)
+  std::vector<Eigen::MatrixXd> covariances;  // K × (d, d)
+  std::vector<Eigen::MatrixXd> chol;         // K × (d, d), lower
+  Eigen::VectorXd half_log_det;              // (K)
+};
+
+void factorise_into(Components& c, const char* when) {
+  const auto k = static_cast<Eigen::Index>(c.covariances.size());
+  c.chol.resize(static_cast<std::size_t>(k));
+  c.half_log_det.resize(k);
+  for (Eigen::Index j = 0; j < k; ++j) {
+    const auto& cov = c.covariances[static_cast<std::size_t>(j)];
+    Eigen::LLT<Eigen::MatrixXd> llt(cov);
+    if (llt.info() != Eigen::Success || !(llt.matrixL().toDenseMatrix().diagonal().array() > 0.0).all())
+      throw NumericalError("degenerate covariance: GMM component " + std::to_string(j) + " is not positive definite (" +
+                           when + "); the data of this component are identical or collinear — use fewer components "
+                           "or more data");
+    c.chol[static_cast<std::size_t>(j)] = llt.matrixL();
+    c.half_log_det(j) = c.chol[static_cast<std::size_t>(j)].diagonal().array().log().sum();
+  }
+}
+
+// log(w_k) + log N(x_i | μ_k, Σ_k): (n, K).
+Eigen::MatrixXd weighted_log_prob_of(const Eigen::VectorXd& weights, const Eigen::MatrixXd& means,
+                                     const std::vector<Eigen::MatrixXd>& chol, const Eigen::VectorXd& half_log_det,
+                                     const Eigen::MatrixXd& x) {
+  const Eigen::Index n = x.rows(), d = x.cols(), k = weights.size();
+  const double log_2pi_term = 0.5 * static_cast<double>(d) * std::log(2.0 * std::numbers::pi);
+  Eigen::MatrixXd out(n, k);
+  for (Eigen::Index j = 0; j < k; ++j) {
+    const Eigen::MatrixXd& l = chol[static_cast<std::size_t>(j)];
+    const double c = std::log(weights(j)) - log_2pi_term - half_log_det(j);
+    if (d == 2) {
+      // The brightness features are 2-D: the triangular solve in closed form, column-wise.
+      const Eigen::ArrayXd y0 = (x.col(0).array() - means(j, 0)) / l(0, 0);
+      const Eigen::ArrayXd y1 = (x.col(1).array() - means(j, 1) - l(1, 0) * y0) / l(1, 1);
+      out.col(j) = (c - 0.5 * (y0.square() + y1.square())).matrix();
+      continue;
+    }
+    Eigen::MatrixXd diff = (x.rowwise() - means.row(j)).transpose();  // (d, n)
+    l.triangularView<Eigen::Lower>().solveInPlace(diff);
+    out.col(j) = (c - 0.5 * diff.colwise().squaredNorm().array()).matrix().transpose();
+  }
+  return out;
+}
+
+// Row-wise log Σ_k exp(a_ik): (n). Column sweeps keep the loops contiguous.
+Eigen::VectorXd log_sum_exp_rows(const Eigen::MatrixXd& a) {
+  Eigen::ArrayXd m = a.col(0).array();
+  for (Eigen::Index j = 1; j < a.cols(); ++j) m = m.max(a.col(j).array());
+  m = m.isFinite().select(m, 0.0);  // all −inf (or +inf) rows: let exp/log give the limit
+  Eigen::ArrayXd sum = Eigen::ArrayXd::Zero(a.rows());
+  for (Eigen::Index j = 0; j < a.cols(); ++j) sum += (a.col(j).array() - m).exp();
+  return (m + sum.log()).matrix();
+}
+
+// E-step on weighted log-probabilities wlp (n, K): responsibilities (n, K) and the mean
+// log-likelihood, sharing one pass of exponentials between the two.
+double e_step(const Eigen::MatrixXd& wlp, Eigen::MatrixXd& resp) {
+  Eigen::ArrayXd m = wlp.col(0).array();
+  for (Eigen::Index j = 1; j < wlp.cols(); ++j) m = m.max(wlp.col(j).array());
+  m = m.isFinite().select(m, 0.0);
+  resp.resize(wlp.rows(), wlp.cols());
+  Eigen::ArrayXd sum = Eigen::ArrayXd::Zero(wlp.rows());
+  for (Eigen::Index j = 0; j < wlp.cols(); ++j) {
+    resp.col(j) = (wlp.col(j).array() - m).exp().matrix();
+    sum += resp.col(j).array();
+  }
+  for (Eigen::Index j = 0; j < wlp.cols(); ++j) resp.col(j).array() /= sum;
+  return (m + sum.log()).mean();
+}
+
+// Squared distances of every row of x (n, d) to every centre (K, d): (n, K), column sweeps.
+Eigen::MatrixXd squared_distances(const Eigen::MatrixXd& x, const Eigen::MatrixXd& centres) {
+  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(x.rows(), centres.rows());
+  for (Eigen::Index c = 0; c < centres.rows(); ++c)
+    for (Eigen::Index j = 0; j < x.cols(); ++j) out.col(c).array() += (x.col(j).array() - centres(c, j)).square();
+  return out;
+}
+
+// M-step from responsibilities resp: (n, K), as sklearn's _estimate_gaussian_parameters.
+Components m_step(const Eigen::MatrixXd& x, const Eigen::MatrixXd& resp, double reg_covar) {
+  const Eigen::Index k = resp.cols();
+  Components c;
+  // 10·eps keeps an empty component from dividing by zero, as scikit-learn does.
+  const Eigen::VectorXd nk = resp.colwise().sum().transpose().array() + 10.0 * std::numeric_limits<double>::epsilon();
+  c.means = (resp.transpose() * x).array().colwise() / nk.array();
+  c.covariances.resize(static_cast<std::size_t>(k));
+  for (Eigen::Index j = 0; j < k; ++j) {
+    const Eigen::MatrixXd diff = x.rowwise() - c.means.row(j);  // (n, d)
+    Eigen::MatrixXd cov = (diff.array().colwise() * resp.col(j).array()).matrix().transpose() * diff / nk(j);
+    cov.diagonal().array() += reg_covar;
+    c.covariances[static_cast<std::size_t>(j)] = cov;
+  }
+  c.weights = nk / nk.sum();
+  factorise_into(c, "in an EM step");
+  return c;
+}
+
+// k-means++ (greedy, 2 + ⌊ln K⌋ candidates per centre, as Arthur & Vassilvitskii / sklearn)
+// followed by Lloyd iterations. Returns hard labels (n).
+std::vector<int> kmeans_labels(const Eigen::MatrixXd& x, int k, int max_iter, PortableRng& rng) {
+  const Eigen::Index n = x.rows();
+  Eigen::MatrixXd centres(k, x.cols());
+  const auto sq_dist_to = [&](const Eigen::RowVectorXd& c) -> Eigen::VectorXd { return squared_distances(x, c); };
+  centres.row(0) = x.row(static_cast<Eigen::Index>(rng.below(static_cast<std::uint64_t>(n))));
+  Eigen::VectorXd closest = sq_dist_to(centres.row(0));
+  const int n_trials = 2 + static_cast<int>(std::log(static_cast<double>(k)));
+  for (int c = 1; c < k; ++c) {
+    const double potential = closest.sum();
+    Eigen::VectorXd cumulative(n);
+    double acc = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) cumulative(i) = (acc += closest(i));
+    Eigen::Index best_idx = -1;
+    double best_potential = std::numeric_limits<double>::infinity();
+    Eigen::VectorXd best_closest;
+    for (int t = 0; t < n_trials; ++t) {
+      Eigen::Index idx;
+      if (potential > 0.0) {
+        const double r = rng.uniform() * potential;
+        // First index whose cumulative sum reaches r (numpy.searchsorted, side='left').
+        const double* first = cumulative.data();
+        idx = std::lower_bound(first, first + n, r) - first;
+        if (idx >= n) idx = n - 1;
+      } else {
+        idx = static_cast<Eigen::Index>(rng.below(static_cast<std::uint64_t>(n)));
+      }
+      Eigen::VectorXd cand = sq_dist_to(x.row(idx)).cwiseMin(closest);
+      const double pot = cand.sum();
+      if (pot < best_potential) {
+        best_potential = pot;
+        best_idx = idx;
+        best_closest = std::move(cand);
+      }
+    }
+    centres.row(c) = x.row(best_idx);
+    closest = std::move(best_closest);
+  }
+  std::vector<int> labels(static_cast<std::size_t>(n), -1);
+  for (int it = 0; it < max_iter; ++it) {
+    bool changed = false;
+    const Eigen::MatrixXd dist = squared_distances(x, centres);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      int best = 0;  // first of equal distances, like argmin
+      for (int c = 1; c < k; ++c)
+        if (dist(i, c) < dist(i, best)) best = c;
+      if (labels[static_cast<std::size_t>(i)] != best) {
+        labels[static_cast<std::size_t>(i)] = static_cast<int>(best);
+        changed = true;
+      }
+    }
+    if (!changed) break;
+    Eigen::MatrixXd sums = Eigen::MatrixXd::Zero(k, x.cols());
+    Eigen::VectorXd counts = Eigen::VectorXd::Zero(k);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      sums.row(labels[static_cast<std::size_t>(i)]) += x.row(i);
+      counts(labels[static_cast<std::size_t>(i)]) += 1.0;
+    }
+    for (int c = 0; c < k; ++c)
+      if (counts(c) > 0.0) centres.row(c) = sums.row(c) / counts(c);  // an empty cluster keeps its centre
+  }
+  return labels;
+}
+
+void check_params(const GmmParams& p) {
+  require_within("n_components", p.n_components, 1, 64);
+  if (!(p.tol > 0.0 && std::isfinite(p.tol))) throw InvalidArgument("tol", detail::to_text(p.tol), "finite > 0");
+  require_within("max_iter", p.max_iter, 1, 100000);
+  require_within("n_init", p.n_init, 1, 1000);
+  require_within("kmeans_max_iter", p.kmeans_max_iter, 1, 100000);
+  if (!(p.reg_covar >= 0.0 && std::isfinite(p.reg_covar)))
+    throw InvalidArgument("reg_covar", detail::to_text(p.reg_covar), "finite >= 0");
+}
+
+void check_finite(const Eigen::MatrixXd& x, const char* name) {
+  for (Eigen::Index i = 0; i < x.rows(); ++i)
+    for (Eigen::Index j = 0; j < x.cols(); ++j)
+      if (!std::isfinite(x(i, j)))
+        throw InvalidArgument(name, std::string(std::isnan(x(i, j)) ? "NaN" : "inf") + " at sample " +
+                                        std::to_string(i) + ", feature " + std::to_string(j),
+                              "finite features");
+}
+
+}  // namespace
+
+GaussianMixture::GaussianMixture(GmmParams params) : params_(params) { check_params(params_); }
+
+GaussianMixture GaussianMixture::from_parameters(Eigen::VectorXd weights, Eigen::MatrixXd means,
+                                                 std::vector<Eigen::MatrixXd> covariances, GmmParams params) {
+  const Eigen::Index k = weights.size();
+  if (k < 1) throw InvalidArgument("weights", "empty", "at least one component");
+  if (means.rows() != k || means.cols() < 1)
+    throw InvalidArgument("means", std::to_string(means.rows()) + " x " + std::to_string(means.cols()),
+                          std::to_string(k) + " x n_features");
+  if (static_cast<Eigen::Index>(covariances.size()) != k)
+    throw InvalidArgument("covariances", std::to_string(covariances.size()) + " matrices", std::to_string(k));
+  for (const auto& c : covariances)
+    if (c.rows() != means.cols() || c.cols() != means.cols() || !c.allFinite())
+      throw InvalidArgument("covariances", std::to_string(c.rows()) + " x " + std::to_string(c.cols()),
+                            "finite n_features x n_features matrices");
+  if (!weights.allFinite() || (weights.array() <= 0.0).any() || std::abs(weights.sum() - 1.0) > 1e-9)
+    throw InvalidArgument("weights", "not positive or not summing to 1", "positive weights summing to 1");
+  if (!means.allFinite()) throw InvalidArgument("means", "non-finite values", "finite means");
+  params.n_components = static_cast<int>(k);
+  GaussianMixture g(params);
+  g.weights_ = std::move(weights);
+  g.means_ = std::move(means);
+  g.covariances_ = std::move(covariances);
+  g.factorise();
+  return g;
+}
+
+void GaussianMixture::factorise() {
+  Components c;
+  c.weights = weights_;
+  c.means = means_;
+  c.covariances = covariances_;
+  factorise_into(c, "given parameters");
+  chol_ = std::move(c.chol);
+  half_log_det_ = std::move(c.half_log_det);
+}
+
+void GaussianMixture::fit(const Eigen::MatrixXd& x) {
+  const int k = params_.n_components;
+  const Eigen::Index n = x.rows(), d = x.cols();
+  if (d < 1) throw InvalidArgument("x.n_features", std::to_string(d), ">= 1");
+  check_finite(x, "x");
+  const Eigen::Index need = static_cast<Eigen::Index>(k) * (d + 1);
+  if (n < need)
+    throw InvalidArgument("x.n_samples", std::to_string(n),
+                          ">= K·(n_features + 1) = " + std::to_string(need) + " to fit K = " + std::to_string(k) +
+                              " full-covariance components");
+  {
+    const Eigen::MatrixXd centred = x.rowwise() - x.colwise().mean();
+    const Eigen::MatrixXd cov = centred.transpose() * centred / static_cast<double>(n);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cov, Eigen::EigenvaluesOnly);
+    const double hi = eig.eigenvalues().maxCoeff(), lo = eig.eigenvalues().minCoeff();
+    if (!(hi > 0.0) || lo <= 1e-12 * hi)
+      throw NumericalError("degenerate covariance: the " + std::to_string(n) + " samples span fewer than " +
+                           std::to_string(d) + " dimensions (identical or collinear points; eigenvalues of their "
+                           "covariance " + detail::to_text(lo) + " .. " + detail::to_text(hi) + ")");
+  }
+  PortableRng master(params_.seed);
+  // With one component every start gives the same model.
+  const int n_init = k == 1 ? 1 : params_.n_init;
+  Components best;
+  double best_lb = -std::numeric_limits<double>::infinity();
+  int best_iter = 0;
+  bool best_converged = false;
+  for (int init = 0; init < n_init; ++init) {
+    PortableRng rng(master.next_u64());
+    Eigen::MatrixXd resp = Eigen::MatrixXd::Zero(n, k);
+    if (k == 1) {
+      resp.setOnes();
+    } else {
+      const std::vector<int> labels = kmeans_labels(x, k, params_.kmeans_max_iter, rng);
+      for (Eigen::Index i = 0; i < n; ++i) resp(i, labels[static_cast<std::size_t>(i)]) = 1.0;
+    }
+    Components c = m_step(x, resp, params_.reg_covar);
+    double lb = -std::numeric_limits<double>::infinity();
+    bool converged = false;
+    int iter = 0;
+    for (iter = 1; iter <= params_.max_iter; ++iter) {
+      const double prev = lb;
+      lb = e_step(weighted_log_prob_of(c.weights, c.means, c.chol, c.half_log_det, x), resp);
+      c = m_step(x, resp, params_.reg_covar);
+      if (std::abs(lb - prev) < params_.tol) {
+        converged = true;
+        break;
+      }
+    }
+    if (lb > best_lb || init == 0) {
+      best_lb = lb;
+      best = std::move(c);
+      best_iter = std::min(iter, params_.max_iter);
+      best_converged = converged;
+    }
+  }
+  weights_ = std::move(best.weights);
+  means_ = std::move(best.means);
+  covariances_ = std::move(best.covariances);
+  chol_ = std::move(best.chol);
+  half_log_det_ = std::move(best.half_log_det);
+  n_iter_ = best_iter;
+  converged_ = best_converged;
+  lower_bound_ = best_lb;
+}
+
+Eigen::MatrixXd GaussianMixture::weighted_log_prob(const Eigen::MatrixXd& x) const {
+  if (!fitted()) throw Error("core.not_fitted", "GaussianMixture used before fit()");
+  if (x.cols() != means_.cols())
+    throw InvalidArgument("x.n_features", std::to_string(x.cols()), std::to_string(means_.cols()));
+  check_finite(x, "x");
+  return weighted_log_prob_of(weights_, means_, chol_, half_log_det_, x);
+}
+
+Eigen::VectorXd GaussianMixture::log_likelihood(const Eigen::MatrixXd& x) const {
+  return log_sum_exp_rows(weighted_log_prob(x));
+}
+
+double GaussianMixture::score(const Eigen::MatrixXd& x) const {
+  if (x.rows() == 0) throw InvalidArgument("x.n_samples", "0", ">= 1");
+  return log_likelihood(x).mean();
+}
+
+}  // namespace reach::core

@@ -1,0 +1,14 @@
+# The brightness-modulated velocity model (core) and the calibration that trains it (calib).
+reach_test(test_velocity_model
+  SOURCES unit/test_velocity.cpp unit/test_gmm.cpp unit/test_brightness.cpp
+  LIBS reach_core nlohmann_json::nlohmann_json
+  LABELS unit)
+reach_test(test_calib_model
+  SOURCES unit/test_calib_model.cpp
+  LIBS reach_calib
+  LABELS unit)
+# `reach speed`: the curve of eq. 9 at its three anchor points.
+add_test(NAME cli.speed_curve COMMAND $<TARGET_FILE:reach> speed --sigma 0.2 --d=-1,0.2,1)
+set_tests_properties(cli.speed_curve PROPERTIES LABELS "unit" PASS_REGULAR_EXPRESSION "^-1 18\n0.2 27\n1 36\n$")
+add_test(NAME cli.speed_rejects_d_outside_range COMMAND $<TARGET_FILE:reach> speed --sigma 0 --d 1.5)
+set_tests_properties(cli.speed_rejects_d_outside_range PROPERTIES LABELS "unit" WILL_FAIL TRUE)
