@@ -6,6 +6,7 @@
 #include <string>
 
 #include <Eigen/QR>
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 #include "reach/core/errors.hpp"
@@ -96,31 +97,42 @@ CcaReferenceSet::CcaReferenceSet(std::vector<double> frequencies_hz, int n_harmo
     q_all_.middleCols(i * m, m) = qy;
     fundamental_.middleRows(2 * i, 2) = y.topRows(2);
   }
+  q_col_sums_ = q_all_.colwise().sum();
 }
 
 Eigen::VectorXd CcaReferenceSet::correlations(const Eigen::MatrixXd& x) const {
   check_common("x", x);
   if (x.cols() != n_samples_)
     throw InvalidArgument("x.n_samples", std::to_string(x.cols()), "the reference length " + std::to_string(n_samples_));
-  // Fast path: unpivoted QR; a rank-deficient window falls back to the pivoted basis.
-  Eigen::MatrixXd qx;
-  {
-    Eigen::MatrixXd xc = (x.colwise() - x.rowwise().mean()).transpose();
-    Eigen::HouseholderQR<Eigen::Ref<Eigen::MatrixXd>> qr(xc);
-    const auto diag = qr.matrixQR().diagonal().cwiseAbs();
-    if (diag.maxCoeff() > 0.0 && diag.minCoeff() > kRankTol * diag.maxCoeff())
-      qx = qr.householderQ() * Eigen::MatrixXd::Identity(n_samples_, x.rows());
-    else
-      qx = centred_orthonormal_basis(x);
-  }
   const auto nf = static_cast<Eigen::Index>(frequencies_hz_.size());
-  Eigen::VectorXd rho = Eigen::VectorXd::Zero(nf);
-  if (qx.cols() == 0) return rho;
-  const Eigen::MatrixXd m = qx.transpose() * q_all_;  // (rank, n_freq · 2·n_harmonics)
   const Eigen::Index w = 2 * n_harmonics_;
+  Eigen::VectorXd rho = Eigen::VectorXd::Zero(nf);
+  // Q_xᵀ Q_y = R_x⁻ᵀ X_cᵀ Q_y: only the R of the window's QR is needed, never Q_x. The
+  // stored bases have zero-mean columns, so X_c Q_y = X Q_y − x̄ (1ᵀ Q_y), with 1ᵀ Q_y kept
+  // to cancel its rounding. ρ_i² is the largest eigenvalue of the small M_i M_iᵀ.
+  Eigen::MatrixXd xc = (x.colwise() - x.rowwise().mean()).transpose();  // (n_samples, n_channels)
+  Eigen::HouseholderQR<Eigen::Ref<Eigen::MatrixXd>> qr(xc);
+  const Eigen::Index p = x.rows();
+  const auto diag = qr.matrixQR().diagonal().cwiseAbs();
+  if (p > n_samples_ || !(diag.maxCoeff() > 0.0 && diag.minCoeff() > kRankTol * diag.maxCoeff())) {
+    // Rank-deficient window (a flat or duplicated channel): the pivoted basis of its rank.
+    const Eigen::MatrixXd qx = centred_orthonormal_basis(x);
+    if (qx.cols() == 0) return rho;
+    const Eigen::MatrixXd m = qx.transpose() * q_all_;  // (rank, n_freq · 2·n_harmonics)
+    for (Eigen::Index i = 0; i < nf; ++i) {
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(m.middleCols(i * w, w));
+      rho(i) = std::min(1.0, svd.singularValues()(0));
+    }
+    return rho;
+  }
+  Eigen::MatrixXd c = x * q_all_;                      // (n_channels, n_freq · 2·n_harmonics)
+  c.noalias() -= x.rowwise().mean() * q_col_sums_;
+  qr.matrixQR().topLeftCorner(p, p).triangularView<Eigen::Upper>().transpose().solveInPlace(c);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(p);
   for (Eigen::Index i = 0; i < nf; ++i) {
-    Eigen::JacobiSVD<Eigen::MatrixXd> svd(m.middleCols(i * w, w));
-    rho(i) = std::min(1.0, svd.singularValues()(0));
+    const auto mi = c.middleCols(i * w, w);
+    eig.compute(mi * mi.transpose(), Eigen::EigenvaluesOnly);
+    rho(i) = std::min(1.0, std::sqrt(std::max(0.0, eig.eigenvalues()(p - 1))));
   }
   return rho;
 }

@@ -51,6 +51,7 @@ private:
   int n_samples_;
   double srate_hz_;
   Eigen::MatrixXd q_all_;      // (n_samples, n_freq · 2·n_harmonics): stacked reference bases
+  Eigen::RowVectorXd q_col_sums_;  // 1ᵀ q_all_: zero but for rounding
   Eigen::MatrixXd fundamental_;  // (2·n_freq, n_samples): sin, cos of each fundamental
 };
 
