@@ -13,7 +13,6 @@ for comparison with bench/bench_core.cpp (BM_DecisionStep). Same arithmetic, sam
 Run with Debian's /usr/bin/python3 (numpy 1.24, scipy 1.10). Prints 'name: value unit' lines.
 """
 import argparse
-import os
 import statistics
 import sys
 import time
