@@ -15,7 +15,7 @@ help:
 	@echo "make run     install what is missing, build, run the main program on its defaults"
 	@echo "make test    install, build, run every test (CTEST_ARGS='-L unit' for a subset)"
 	@echo "make bench   benchmarks, printed as 'name: value unit'"
-	@echo "make golden  regenerate the scipy reference values in tests/golden/"
+	@echo "make golden  regenerate the scipy and scikit-learn reference values in tests/golden/"
 
 deps:
 	@scripts/install-deps
@@ -39,6 +39,7 @@ bench: build
 
 golden:
 	$(PYTHON) scripts/gen_golden.py tests/golden
+	$(PYTHON) scripts/gen_golden_gmm.py > tests/golden/gmm.json
 
 clean:
 	rm -rf $(BUILD)
