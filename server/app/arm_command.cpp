@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "cli_parse.hpp"
 #include "commands.hpp"
 #include "reach/core/errors.hpp"
 #include "reach/sim/follow.hpp"
@@ -27,17 +28,10 @@ struct ArmArgs {
 };
 
 Eigen::Vector2d parse_velocity_mmps(const std::string& s) {
-  const std::size_t comma = s.find(',');
-  try {
-    if (comma != std::string::npos) {
-      std::size_t used_x = 0, used_y = 0;
-      const std::string xs = s.substr(0, comma), ys = s.substr(comma + 1);
-      const double x = std::stod(xs, &used_x), y = std::stod(ys, &used_y);
-      if (used_x == xs.size() && used_y == ys.size() && std::isfinite(x) && std::isfinite(y)) return {x, y};
-    }
-  } catch (const std::exception&) {
-  }
-  throw InvalidArgument("--follow", "'" + s + "'", "VX,VY: tool velocity in mm/s, base frame, e.g. 27,0");
+  const char* allowed = "VX,VY: tool velocity in mm/s, base frame, e.g. 27,0";
+  const std::vector<double> v = parse_number_list("--follow", s, allowed, 2);
+  if (v.size() != 2) throw InvalidArgument("--follow", "'" + s + "'", allowed);
+  return {v[0], v[1]};
 }
 
 int run(const ArmArgs& a) {

@@ -8,6 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli_parse.hpp"
 #include "commands.hpp"
 #include "reach/core/errors.hpp"
 #include "reach/eval/offline_eval.hpp"
@@ -23,33 +24,9 @@ struct EvalArgs {
   bool json = false, drop_duplicates = false, quiet = false;
 };
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  for (std::string item; std::getline(ss, item, ',');)
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 std::string default_dataset() {
   const char* env = std::getenv("REACH_DATA_DIR");
   return std::string(env && *env ? env : "../shared/data") + "/ssvep-exo-kalunga2016";
-}
-
-double parse_number(const char* option, const std::string& s, const char* what = "a number") {
-  try {
-    std::size_t used = 0;
-    const double v = std::stod(s, &used);
-    if (used == s.size()) return v;
-  } catch (const std::exception&) {
-  }
-  throw InvalidArgument(option, "'" + s + "'", what);
-}
-
-int parse_integer(const char* option, const std::string& s) {
-  const double v = parse_number(option, s, "an integer");
-  if (v != std::floor(v) || std::abs(v) > 1e9) throw InvalidArgument(option, "'" + s + "'", "an integer");
-  return static_cast<int>(v);
 }
 
 int run(const EvalArgs& a) {
@@ -77,7 +54,8 @@ int run(const EvalArgs& a) {
   if (!a.filter_scope.empty()) o.filter_scope = eval::parse_filter_scope(a.filter_scope);
   if (!a.mat_variable.empty()) o.mat.variable = a.mat_variable;
   if (!a.mat_axes.empty()) o.mat.axes = a.mat_axes;
-  for (const auto& f : split_list(a.mat_frequencies)) o.mat.frequencies_hz.push_back(parse_number("--mat-frequencies", f));
+  if (!a.mat_frequencies.empty())
+    o.mat.frequencies_hz = parse_number_list("--mat-frequencies", a.mat_frequencies, "frequencies in Hz, e.g. 8,9,10");
   for (const auto& c : split_list(a.mat_channels))
     o.mat.channels.push_back(parse_integer("--mat-channels", c));
   if (!a.srate.empty()) o.mat.srate_hz = parse_number("--srate", a.srate);

@@ -9,6 +9,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli_parse.hpp"
 #include "commands.hpp"
 #include "reach/core/errors.hpp"
 #include "reach/core/velocity.hpp"
@@ -23,27 +24,9 @@ struct SpeedArgs {
   double v_high_px_s = 36.0;
 };
 
-std::vector<double> parse_d_list(const std::string& s) {
-  std::vector<double> out;
-  std::stringstream ss(s);
-  for (std::string item; std::getline(ss, item, ',');) {
-    double v = 0.0;
-    std::size_t used = 0;
-    try {
-      v = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (item.empty() || used != item.size()) throw InvalidArgument("--d", "'" + item + "'", "comma-separated numbers in [-1, 1]");
-    out.push_back(v);
-  }
-  if (out.empty()) throw InvalidArgument("--d", "'" + s + "'", "at least one value of d in [-1, 1]");
-  return out;
-}
-
 int run(const SpeedArgs& a) {
   const core::SpeedFunction speed(a.sigma, a.v_low_px_s, a.v_high_px_s);
-  const std::vector<double> ds = parse_d_list(a.d_list);
+  const std::vector<double> ds = parse_number_list("--d", a.d_list, "comma-separated numbers in [-1, 1]");
   std::vector<double> vs;
   for (const double d : ds) vs.push_back(speed(d));  // all checked before anything is printed
   std::cout << std::setprecision(12);
