@@ -12,3 +12,11 @@ add_test(NAME cli.speed_curve COMMAND $<TARGET_FILE:reach> speed --sigma 0.2 --d
 set_tests_properties(cli.speed_curve PROPERTIES LABELS "unit" PASS_REGULAR_EXPRESSION "^-1 18\n0.2 27\n1 36\n$")
 add_test(NAME cli.speed_rejects_d_outside_range COMMAND $<TARGET_FILE:reach> speed --sigma 0 --d 1.5)
 set_tests_properties(cli.speed_rejects_d_outside_range PROPERTIES LABELS "unit" WILL_FAIL TRUE)
+# The calibration protocol against EEG sources (the virtual subject, broken sources).
+reach_test(test_calib_protocol
+  SOURCES unit/test_calib_protocol.cpp
+  LIBS reach_calib reach_eeg
+  LABELS unit)
+add_test(NAME cli.calibrate_virtual_json
+  COMMAND ${CMAKE_COMMAND} -DREACH=$<TARGET_FILE:reach> -P ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_calibrate.cmake)
+set_tests_properties(cli.calibrate_virtual_json PROPERTIES LABELS "integration")

@@ -3,7 +3,8 @@
 add_library(reach_calib
   src/model.cpp
   src/train.cpp
+  src/protocol.cpp
 )
 target_include_directories(reach_calib PUBLIC include)
 target_compile_definitions(reach_calib PRIVATE REACH_VERSION="${PROJECT_VERSION}")
-target_link_libraries(reach_calib PUBLIC reach_core nlohmann_json::nlohmann_json)
+target_link_libraries(reach_calib PUBLIC reach_core reach_eeg nlohmann_json::nlohmann_json)

@@ -1,0 +1,90 @@
+// `reach calibrate`: the offline calibration protocol against an EEG source, then training.
+// Until the service exists, the source is the virtual subject, run as fast as the CPU allows.
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "reach/calib/protocol.hpp"
+#include "reach/core/errors.hpp"
+#include "reach/eeg/virtual_subject.hpp"
+
+namespace reach::app {
+namespace {
+
+struct CalibrateArgs {
+  std::string source = "virtual";
+  std::uint64_t subject_seed = 1;
+  std::uint64_t protocol_seed = 1;
+  double window_s = 1.0;
+  std::string model_out;
+  bool json = false, quiet = false;
+};
+
+int run(const CalibrateArgs& a) {
+  if (a.source != "virtual") throw InvalidArgument("--source", "'" + a.source + "'", "virtual");
+  calib::ProtocolParams protocol;
+  protocol.seed = a.protocol_seed;
+  const auto schedule = calib::calibration_schedule(protocol);
+  eeg::SimulatedClock clock;
+  eeg::VirtualSubject subject(eeg::VirtualSubjectConfig::for_subject(a.subject_seed),
+                              std::make_shared<eeg::ScriptedGaze>(calib::gaze_schedule(schedule)), clock);
+  const bool tty = !a.quiet && isatty(STDERR_FILENO);
+  auto progress = [&](const calib::ProgressEvent& e) {
+    if (a.quiet || (e.phase != calib::Phase::flicker && e.phase != calib::Phase::done)) return;
+    const int done = e.phase == calib::Phase::done ? e.n_blocks * e.n_trials_per_block
+                                                   : e.block * e.n_trials_per_block + e.trial;
+    const int block = e.phase == calib::Phase::done ? e.n_blocks : e.block + 1;
+    std::cerr << (tty ? "\r" : "") << "calibrate: block " << block << "/" << e.n_blocks << ", trial "
+              << done << "/" << e.n_blocks * e.n_trials_per_block << (tty ? "" : "\n") << std::flush;
+    if (tty && e.phase == calib::Phase::done) std::cerr << "\n";
+  };
+  const calib::CalibrationRecording rec = calib::record_calibration(subject, clock, protocol, progress);
+  calib::TrainParams tp;
+  tp.features.window_s = a.window_s;
+  const calib::TrainResult r = calib::train_from_recording(rec, tp);
+  if (!a.model_out.empty()) {
+    std::ofstream out(a.model_out);
+    out << calib::model_to_json(r.model).dump(2) << "\n";
+    if (!out) throw DataError("write_failed", "cannot write the model to " + a.model_out);
+  }
+  nlohmann::json report = calib::report_to_json(r.report);
+  report["subject_seed"] = a.subject_seed;
+  report["source"] = a.source;
+  if (a.json) {
+    std::cout << report.dump() << "\n";
+    return 0;
+  }
+  const auto& rep = r.report;
+  std::cout << std::fixed << std::setprecision(1) << "virtual subject " << a.subject_seed << ", window "
+            << a.window_s << " s, " << rec.trials.size() << " trials\n"
+            << "4-class CCA accuracy   " << 100 * rep.cca_accuracy << " % of " << rep.n_windows << " windows\n"
+            << "brightness accuracy    " << 100 * rep.brightness_accuracy << " % (K = " << rep.n_components
+            << ", sigma = " << std::setprecision(2) << rep.sigma << ")\n"
+            << "d_m " << rep.d_m << ", v_cons " << rep.v_cons_px_s << " px/s\n";
+  return 0;
+}
+
+}  // namespace
+
+Runner add_calibrate_command(CLI::App& app) {
+  auto args = std::make_shared<CalibrateArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "calibrate", "Run the calibration protocol (4 blocks x 8 trials, 2 s cue, 7 s flicker) and train a model");
+  cmd->add_option("--source", args->source, "EEG source: virtual (the virtual subject)")->capture_default_str();
+  cmd->add_option("--subject-seed", args->subject_seed, "Virtual subject of the cohort")->capture_default_str();
+  cmd->add_option("--protocol-seed", args->protocol_seed, "Seed of the trial order")->capture_default_str();
+  cmd->add_option("--window", args->window_s, "Window length d, seconds (0.5-4)")->capture_default_str();
+  cmd->add_option("--model-out", args->model_out, "Write the trained model (JSON) to this file");
+  cmd->add_flag("--json", args->json, "Print the report as one JSON object");
+  cmd->add_flag("--quiet", args->quiet, "No progress on stderr");
+  return [args] { return run(*args); };
+}
+
+}  // namespace reach::app

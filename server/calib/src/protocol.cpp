@@ -1,0 +1,188 @@
+#include "reach/calib/protocol.hpp"
+
+#include <cmath>
+#include <numeric>
+#include <string>
+
+#include "reach/core/errors.hpp"
+#include "reach/core/gmm.hpp"
+
+namespace reach::calib {
+
+namespace {
+void check(const ProtocolParams& p) {
+  require_within("n_blocks", p.n_blocks, 2, 100);
+  require_within("n_stimuli", p.n_stimuli, 2, 64);
+  require_within("cue_s", p.cue_s, 0.0, 60.0);
+  require_within("flicker_s", p.flicker_s, 0.5, 60.0);
+  require_within("rest_s", p.rest_s, 0.0, 600.0);
+  require_within("lead_in_s", p.lead_in_s, 0.0, 60.0);
+  require_within("latency_s", p.latency_s, 0.0, 1.0);
+}
+}  // namespace
+
+const char* to_string(Phase phase) {
+  switch (phase) {
+    case Phase::lead_in: return "lead_in";
+    case Phase::cue: return "cue";
+    case Phase::flicker: return "flicker";
+    case Phase::rest: return "rest";
+    case Phase::done: return "done";
+  }
+  return "?";
+}
+
+std::vector<ScheduledTrial> calibration_schedule(const ProtocolParams& p) {
+  check(p);
+  core::PortableRng rng(p.seed);
+  std::vector<ScheduledTrial> out;
+  double t = p.lead_in_s;
+  for (int b = 0; b < p.n_blocks; ++b) {
+    std::vector<int> order(static_cast<std::size_t>(p.n_stimuli));
+    std::iota(order.begin(), order.end(), 0);
+    for (std::size_t i = order.size() - 1; i > 0; --i)  // Fisher–Yates
+      std::swap(order[i], order[static_cast<std::size_t>(rng.below(i + 1))]);
+    for (int k = 0; k < p.n_stimuli; ++k) {
+      ScheduledTrial s{b, k, order[static_cast<std::size_t>(k)], t, t + p.cue_s, t + p.cue_s + p.flicker_s};
+      out.push_back(s);
+      t = s.end_s;
+    }
+    t += p.rest_s;
+  }
+  return out;
+}
+
+double schedule_duration_s(const ProtocolParams& p) {
+  const auto trials = calibration_schedule(p);
+  return trials.back().end_s + p.latency_s + p.rest_s;
+}
+
+std::vector<eeg::ScriptedGaze::Segment> gaze_schedule(const std::vector<ScheduledTrial>& trials) {
+  std::vector<eeg::ScriptedGaze::Segment> g;
+  for (const auto& t : trials) {
+    g.push_back({t.flicker_s, t.stimulus});
+    g.push_back({t.end_s, eeg::kNoGaze});
+  }
+  return g;
+}
+
+CalibrationRecording record_calibration(eeg::Source& source, eeg::Clock& clock, const ProtocolParams& params,
+                                        const std::function<void(const ProgressEvent&)>& progress,
+                                        const RecordLimits& limits) {
+  CalibrationRecording rec;
+  rec.params = params;
+  rec.trials = calibration_schedule(params);
+  const eeg::SourceInfo& info = source.info();
+  const double fs = info.srate_hz;
+  require_positive("source.srate_hz", fs);
+  const auto n_total = static_cast<std::int64_t>(std::ceil(schedule_duration_s(params) * fs));
+  const auto n_ch = static_cast<Eigen::Index>(info.channel_names.size());
+
+  // Phase changes in time order.
+  struct Mark { double t; Phase phase; int trial; };
+  std::vector<Mark> marks{{0.0, Phase::lead_in, -1}};
+  for (std::size_t i = 0; i < rec.trials.size(); ++i) {
+    const auto& t = rec.trials[i];
+    marks.push_back({t.cue_s, Phase::cue, static_cast<int>(i)});
+    marks.push_back({t.flicker_s, Phase::flicker, static_cast<int>(i)});
+    const bool block_ends = i + 1 == rec.trials.size() || rec.trials[i + 1].block != t.block;
+    if (block_ends) marks.push_back({t.end_s, Phase::rest, static_cast<int>(i)});
+  }
+  std::size_t next_mark = 0;
+  auto emit_until = [&](double t_s) {
+    for (; next_mark < marks.size() && marks[next_mark].t <= t_s; ++next_mark) {
+      if (!progress) continue;
+      const Mark& m = marks[next_mark];
+      ProgressEvent e;
+      e.phase = m.phase;
+      e.n_blocks = params.n_blocks;
+      e.n_trials_per_block = params.n_stimuli;
+      e.t_s = m.t;
+      if (m.trial >= 0) {
+        const auto& t = rec.trials[static_cast<std::size_t>(m.trial)];
+        e.block = t.block, e.trial = t.trial, e.stimulus = t.stimulus;
+      }
+      progress(e);
+    }
+  };
+
+  Eigen::MatrixXd data(n_ch, n_total);
+  std::vector<eeg::Event> events;
+  std::int64_t got = 0, first = -1;
+  double last_data_s = clock.now_s();
+  while (got < n_total) {
+    std::optional<eeg::Chunk> c = source.read(n_total - got);
+    if (!c || c->n_samples() == 0) {
+      if (source.finished())
+        throw DataError("ended", "calibration: source '" + info.name + "' ended after " + std::to_string(got) +
+                                     " of " + std::to_string(n_total) + " samples");
+      if (clock.now_s() - last_data_s > limits.stall_s)
+        throw DataError("stalled", "calibration: source '" + info.name + "' sent no data for " +
+                                       detail::to_text(clock.now_s() - last_data_s) + " s at sample " +
+                                       std::to_string(got));
+      clock.sleep_until(clock.now_s() + limits.poll_s);
+      continue;
+    }
+    if (c->data.rows() != n_ch)
+      throw DataError("bad_shape", "calibration: source '" + info.name + "' sent " + std::to_string(c->data.rows()) +
+                                       " channels, its info says " + std::to_string(n_ch));
+    if (first < 0) first = c->first_sample;
+    if (c->first_sample != first + got)
+      throw DataError("gap", "calibration: source '" + info.name + "' jumped from sample " +
+                                 std::to_string(first + got) + " to " + std::to_string(c->first_sample) +
+                                 "; calibration data must be contiguous");
+    const std::int64_t n = std::min(c->n_samples(), n_total - got);
+    data.middleCols(got, n) = c->data.leftCols(n).cast<double>();
+    for (auto ev : c->events) {
+      ev.sample -= first;
+      if (ev.sample >= 0 && ev.sample < got + n) events.push_back(std::move(ev));
+    }
+    got += n;
+    last_data_s = clock.now_s();
+    emit_until(static_cast<double>(got) / fs);
+  }
+  if (!data.allFinite())
+    throw DataError("non_finite", "calibration: source '" + info.name + "' sent NaN or infinite samples");
+  for (const auto& t : rec.trials) {
+    events.push_back({std::lround(t.cue_s * fs), kCueEventBase + t.stimulus, std::lround(params.cue_s * fs),
+                      "cue:" + std::to_string(t.stimulus)});
+    events.push_back({std::lround(t.flicker_s * fs), kFlickerEventBase + t.stimulus, std::lround(params.flicker_s * fs),
+                      "flicker:" + std::to_string(t.stimulus)});
+  }
+  rec.recording.srate_hz = fs;
+  rec.recording.channel_names = info.channel_names;
+  rec.recording.data = std::move(data);
+  rec.recording.events = std::move(events);
+  eeg::sort_events(rec.recording);
+  if (progress) {
+    ProgressEvent e;
+    e.phase = Phase::done;
+    e.n_blocks = params.n_blocks;
+    e.n_trials_per_block = params.n_stimuli;
+    e.t_s = static_cast<double>(n_total) / fs;
+    progress(e);
+  }
+  return rec;
+}
+
+TrainResult train_from_recording(const CalibrationRecording& rec, TrainParams params) {
+  const double fs = rec.recording.srate_hz;
+  const auto n = static_cast<Eigen::Index>(std::lround((rec.params.flicker_s + rec.params.latency_s) * fs));
+  std::vector<Eigen::MatrixXd> trials;
+  std::vector<int> stimuli, blocks;
+  for (const auto& t : rec.trials) {
+    const auto start = static_cast<Eigen::Index>(std::lround(t.flicker_s * fs));
+    if (start + n > rec.recording.data.cols())
+      throw DataError("truncated", "calibration recording ends at sample " + std::to_string(rec.recording.data.cols()) +
+                                       ", before the end of block " + std::to_string(t.block) + " trial " +
+                                       std::to_string(t.trial));
+    trials.push_back(rec.recording.data.middleCols(start, n));
+    stimuli.push_back(t.stimulus);
+    blocks.push_back(t.block);
+  }
+  params.features.srate_hz = fs;
+  params.channel_names = rec.recording.channel_names;
+  return train(trials, stimuli, blocks, params);
+}
+
+}  // namespace reach::calib
