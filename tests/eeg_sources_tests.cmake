@@ -11,3 +11,8 @@ reach_test(test_file_replay
   SOURCES integration/test_file_replay.cpp
   LIBS reach_eeg
   LABELS "integration;needs_data")
+# `reach cohort`: the default cohort through the project's own calibration sits in the bands of
+# the paper's offline figures (CCA 90.5 % ± 3, brightness 69.1 % ± 4).
+add_test(NAME cli.cohort_matches_paper_offline_figures
+  COMMAND ${CMAKE_COMMAND} -DREACH=$<TARGET_FILE:reach> -P ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_cohort.cmake)
+set_tests_properties(cli.cohort_matches_paper_offline_figures PROPERTIES LABELS "integration")

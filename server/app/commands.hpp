@@ -13,6 +13,7 @@ using Runner = std::function<int()>;
 // Each sub-command lives in its own <name>_command.cpp and is listed in main.cpp.
 Runner add_eval_command(CLI::App& app);
 Runner add_calibrate_command(CLI::App& app);
+Runner add_cohort_command(CLI::App& app);
 Runner add_speed_command(CLI::App& app);
 Runner add_arm_command(CLI::App& app);
 

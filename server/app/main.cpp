@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   std::map<std::string, reach::app::Runner> commands;
   commands["eval"] = reach::app::add_eval_command(app);
   commands["calibrate"] = reach::app::add_calibrate_command(app);
+  commands["cohort"] = reach::app::add_cohort_command(app);
   commands["speed"] = reach::app::add_speed_command(app);
   commands["arm"] = reach::app::add_arm_command(app);
   try {
