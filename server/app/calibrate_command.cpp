@@ -23,11 +23,11 @@ struct CalibrateArgs {
   std::uint64_t subject_seed = 1;
   std::uint64_t protocol_seed = 1;
   double window_s = 1.0;
-  std::string model_out;
+  std::string model_out, recording, recording_out;
   bool json = false, quiet = false;
 };
 
-int run(const CalibrateArgs& a) {
+calib::CalibrationRecording record_virtual(const CalibrateArgs& a) {
   if (a.source != "virtual") throw InvalidArgument("--source", "'" + a.source + "'", "virtual");
   calib::ProtocolParams protocol;
   protocol.seed = a.protocol_seed;
@@ -45,7 +45,12 @@ int run(const CalibrateArgs& a) {
               << done << "/" << e.n_blocks * e.n_trials_per_block << (tty ? "" : "\n") << std::flush;
     if (tty && e.phase == calib::Phase::done) std::cerr << "\n";
   };
-  const calib::CalibrationRecording rec = calib::record_calibration(subject, clock, protocol, progress);
+  return calib::record_calibration(subject, clock, protocol, progress);
+}
+
+int run(const CalibrateArgs& a) {
+  const calib::CalibrationRecording rec = a.recording.empty() ? record_virtual(a) : calib::load_recording(a.recording);
+  if (!a.recording_out.empty()) calib::save_recording(rec, a.recording_out);
   calib::TrainParams tp;
   tp.features.window_s = a.window_s;
   const calib::TrainResult r = calib::train_from_recording(rec, tp);
@@ -56,13 +61,15 @@ int run(const CalibrateArgs& a) {
   }
   nlohmann::json report = calib::report_to_json(r.report);
   report["subject_seed"] = a.subject_seed;
-  report["source"] = a.source;
+  report["source"] = a.recording.empty() ? a.source : "recording:" + a.recording;
   if (a.json) {
     std::cout << report.dump() << "\n";
     return 0;
   }
   const auto& rep = r.report;
-  std::cout << std::fixed << std::setprecision(1) << "virtual subject " << a.subject_seed << ", window "
+  std::cout << std::fixed << std::setprecision(1)
+            << (a.recording.empty() ? "virtual subject " + std::to_string(a.subject_seed) : "recording " + a.recording)
+            << ", window "
             << a.window_s << " s, " << rec.trials.size() << " trials\n"
             << "4-class CCA accuracy   " << 100 * rep.cca_accuracy << " % of " << rep.n_windows << " windows\n"
             << "brightness accuracy    " << 100 * rep.brightness_accuracy << " % (K = " << rep.n_components
@@ -82,6 +89,10 @@ Runner add_calibrate_command(CLI::App& app) {
   cmd->add_option("--protocol-seed", args->protocol_seed, "Seed of the trial order")->capture_default_str();
   cmd->add_option("--window", args->window_s, "Window length d, seconds (0.5-4)")->capture_default_str();
   cmd->add_option("--model-out", args->model_out, "Write the trained model (JSON) to this file");
+  cmd->add_option("--recording-out", args->recording_out,
+                  "Keep the raw calibration recording as PATH.f32 + PATH.json (retrain later with --recording)");
+  cmd->add_option("--recording", args->recording,
+                  "Train from a kept calibration recording (PATH.json) instead of running the protocol");
   cmd->add_flag("--json", args->json, "Print the report as one JSON object");
   cmd->add_flag("--quiet", args->quiet, "No progress on stderr");
   return [args] { return run(*args); };

@@ -2,7 +2,9 @@
 # documented keys with fractions in [0, 1], and the model file is JSON with its format_version.
 set(model_file "${CMAKE_CURRENT_BINARY_DIR}/cli_calibrate_model.json")
 file(REMOVE "${model_file}")
+set(rec_file "${CMAKE_CURRENT_BINARY_DIR}/cli_calibrate_recording")
 execute_process(COMMAND "${REACH}" calibrate --source virtual --subject-seed 3 --json --quiet --model-out "${model_file}"
+                        --recording-out "${rec_file}"
                 OUTPUT_VARIABLE out ERROR_VARIABLE err RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "reach calibrate failed (${rc}): ${err}")
@@ -28,6 +30,15 @@ string(JSON version GET "${model}" format_version)
 if(NOT version EQUAL 1)
   message(FATAL_ERROR "model format_version ${version}")
 endif()
+# Retraining from the kept recording gives the same report.
+execute_process(COMMAND "${REACH}" calibrate --recording "${rec_file}.json" --json --quiet
+                OUTPUT_VARIABLE out3 RESULT_VARIABLE rc3)
+string(JSON cca3 GET "${out3}" cca_accuracy)
+string(JSON bright3 GET "${out3}" brightness_accuracy)
+if(NOT rc3 EQUAL 0 OR NOT cca3 EQUAL cca OR NOT bright3 EQUAL bright)
+  message(FATAL_ERROR "retraining from the recording gave ${cca3}/${bright3}, the live run ${cca}/${bright}")
+endif()
+file(REMOVE "${rec_file}.f32" "${rec_file}.json" "${model_file}")
 execute_process(COMMAND "${REACH}" calibrate --source amplifier --quiet RESULT_VARIABLE rc2 ERROR_VARIABLE err2)
 if(NOT rc2 EQUAL 2 OR NOT err2 MATCHES "--source")
   message(FATAL_ERROR "unknown source gave rc=${rc2}: ${err2}")

@@ -2,6 +2,7 @@
 // clock, and what it does with sources that break.
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -146,6 +147,51 @@ TEST(CalibrationProtocol, BrokenSources_StopWithAnErrorNamingTheFault) {
       EXPECT_NE(std::string(e.what()).find("broken"), std::string::npos) << e.what();
     }
   }
+}
+
+}  // namespace
+
+namespace {
+
+TEST(CalibrationRecordingFile, SaveThenLoad_GivesTheSameRecordingAndTheSameModel) {
+  using namespace reach;
+  using namespace reach::calib;
+  ProtocolParams p;
+  p.n_blocks = 2;
+  eeg::SimulatedClock clock;
+  eeg::VirtualSubject subject(eeg::VirtualSubjectConfig::for_subject(4),
+                              std::make_shared<eeg::ScriptedGaze>(gaze_schedule(calibration_schedule(p))), clock);
+  const CalibrationRecording rec = record_calibration(subject, clock, p);
+  const auto path = std::filesystem::temp_directory_path() / "reach-calib-recording-test";
+  save_recording(rec, path);
+  const CalibrationRecording back = load_recording(path.string() + ".json");
+  EXPECT_TRUE((back.recording.data.array() == rec.recording.data.array()).all());  // float32 sources: exact
+  EXPECT_EQ(back.recording.channel_names, rec.recording.channel_names);
+  EXPECT_EQ(back.recording.srate_hz, rec.recording.srate_hz);
+  ASSERT_EQ(back.recording.events.size(), rec.recording.events.size());
+  for (std::size_t i = 0; i < rec.recording.events.size(); ++i) {
+    EXPECT_EQ(back.recording.events[i].sample, rec.recording.events[i].sample);
+    EXPECT_EQ(back.recording.events[i].code, rec.recording.events[i].code);
+  }
+  ASSERT_EQ(back.trials.size(), rec.trials.size());
+  for (std::size_t i = 0; i < rec.trials.size(); ++i) EXPECT_EQ(back.trials[i].stimulus, rec.trials[i].stimulus);
+  const TrainResult a = train_from_recording(rec), b = train_from_recording(back);
+  EXPECT_EQ(a.report.cca_accuracy, b.report.cca_accuracy);
+  EXPECT_EQ(a.report.brightness_accuracy, b.report.brightness_accuracy);
+  EXPECT_EQ(a.model.provenance.data_digest, b.model.provenance.data_digest);
+
+  // A truncated sample file is refused, naming the file and the sizes.
+  std::filesystem::resize_file(path.string() + ".f32", 1000);
+  try {
+    load_recording(path);
+    FAIL() << "truncated recording accepted";
+  } catch (const DataError& e) {
+    EXPECT_EQ(e.code(), "data.truncated");
+    EXPECT_NE(std::string(e.what()).find("reach-calib-recording-test.f32"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(path.string() + ".f32");
+  std::filesystem::remove(path.string() + ".json");
+  EXPECT_THROW(load_recording(path), DataError);
 }
 
 }  // namespace

@@ -1,11 +1,15 @@
 #include "reach/calib/protocol.hpp"
 
+#include <bit>
 #include <cmath>
+#include <fstream>
 #include <numeric>
 #include <string>
 
 #include "reach/core/errors.hpp"
 #include "reach/core/gmm.hpp"
+
+#include <nlohmann/json.hpp>
 
 namespace reach::calib {
 
@@ -162,6 +166,88 @@ CalibrationRecording record_calibration(eeg::Source& source, eeg::Clock& clock, 
     e.t_s = static_cast<double>(n_total) / fs;
     progress(e);
   }
+  return rec;
+}
+
+namespace {
+std::filesystem::path with_ext(std::filesystem::path p, const char* ext) {
+  if (p.extension() == ".json" || p.extension() == ".f32") p.replace_extension();
+  p += ext;
+  return p;
+}
+}  // namespace
+
+void save_recording(const CalibrationRecording& rec, const std::filesystem::path& path) {
+  static_assert(std::endian::native == std::endian::little, "the .f32 layout is little-endian");
+  const auto f32 = with_ext(path, ".f32"), meta = with_ext(path, ".json");
+  const Eigen::MatrixXf samples = rec.recording.data.cast<float>();  // column-major = sample-major
+  {
+    std::ofstream out(f32, std::ios::binary);
+    out.write(reinterpret_cast<const char*>(samples.data()), static_cast<std::streamsize>(samples.size() * sizeof(float)));
+    if (!out) throw DataError("write_failed", "cannot write the calibration samples to " + f32.string());
+  }
+  nlohmann::json j;
+  j["format_version"] = 1;
+  j["samples_file"] = f32.filename().string();
+  j["srate_hz"] = rec.recording.srate_hz;
+  j["channel_names"] = rec.recording.channel_names;
+  j["n_samples"] = rec.recording.n_samples();
+  j["events"] = nlohmann::json::array();
+  for (const auto& e : rec.recording.events)
+    j["events"].push_back({{"sample", e.sample}, {"code", e.code}, {"duration_samples", e.duration_samples}, {"label", e.label}});
+  const ProtocolParams& p = rec.params;
+  j["protocol"] = {{"n_blocks", p.n_blocks}, {"n_stimuli", p.n_stimuli}, {"cue_s", p.cue_s}, {"flicker_s", p.flicker_s},
+                   {"rest_s", p.rest_s}, {"lead_in_s", p.lead_in_s}, {"latency_s", p.latency_s}, {"seed", p.seed}};
+  j["trials"] = nlohmann::json::array();
+  for (const auto& t : rec.trials)
+    j["trials"].push_back({{"block", t.block}, {"trial", t.trial}, {"stimulus", t.stimulus}, {"cue_s", t.cue_s},
+                           {"flicker_s", t.flicker_s}, {"end_s", t.end_s}});
+  std::ofstream out(meta);
+  out << j.dump(1) << "\n";
+  if (!out) throw DataError("write_failed", "cannot write the calibration description to " + meta.string());
+}
+
+CalibrationRecording load_recording(const std::filesystem::path& path) {
+  const auto meta = with_ext(path, ".json");
+  std::ifstream in(meta);
+  if (!in) throw DataError("not_found", "calibration recording " + meta.string() + " not found");
+  CalibrationRecording rec;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    if (j.at("format_version").get<int>() != 1)
+      throw DataError("model_format", meta.string() + ": format_version " + j.at("format_version").dump() + ", expected 1");
+    rec.recording.srate_hz = j.at("srate_hz").get<double>();
+    rec.recording.channel_names = j.at("channel_names").get<std::vector<std::string>>();
+    const auto n = j.at("n_samples").get<std::int64_t>();
+    const auto& pj = j.at("protocol");
+    rec.params = {pj.at("n_blocks").get<int>(), pj.at("n_stimuli").get<int>(), pj.at("cue_s").get<double>(),
+                  pj.at("flicker_s").get<double>(), pj.at("rest_s").get<double>(), pj.at("lead_in_s").get<double>(),
+                  pj.at("latency_s").get<double>(), pj.at("seed").get<std::uint64_t>()};
+    for (const auto& t : j.at("trials"))
+      rec.trials.push_back({t.at("block").get<int>(), t.at("trial").get<int>(), t.at("stimulus").get<int>(),
+                            t.at("cue_s").get<double>(), t.at("flicker_s").get<double>(), t.at("end_s").get<double>()});
+    for (const auto& e : j.at("events"))
+      rec.recording.events.push_back({e.at("sample").get<std::int64_t>(), e.at("code").get<int>(),
+                                      e.at("duration_samples").get<std::int64_t>(), e.at("label").get<std::string>()});
+    const auto f32 = meta.parent_path() / j.at("samples_file").get<std::string>();
+    const auto nc = static_cast<Eigen::Index>(rec.recording.channel_names.size());
+    if (nc < 1 || n < 1) throw DataError("bad_shape", meta.string() + ": no channels or no samples");
+    std::ifstream bin(f32, std::ios::binary | std::ios::ate);
+    if (!bin) throw DataError("not_found", "calibration samples " + f32.string() + " not found");
+    const auto bytes = static_cast<std::int64_t>(bin.tellg());
+    if (bytes != n * nc * 4)
+      throw DataError("truncated", f32.string() + ": expected " + std::to_string(n * nc * 4) + " bytes (" +
+                                       std::to_string(n) + " samples x " + std::to_string(nc) + " channels), found " +
+                                       std::to_string(bytes));
+    Eigen::MatrixXf samples(nc, n);
+    bin.seekg(0);
+    bin.read(reinterpret_cast<char*>(samples.data()), bytes);
+    rec.recording.data = samples.cast<double>();
+    rec.recording.source = f32;
+  } catch (const nlohmann::json::exception& e) {
+    throw DataError("parse", meta.string() + ": " + e.what());
+  }
+  if (!rec.recording.data.allFinite()) throw DataError("non_finite", rec.recording.source.string() + ": NaN or infinite samples");
   return rec;
 }
 

@@ -5,6 +5,7 @@
 // the CPU allows with a SimulatedClock). The raw recording is kept, so a model can be
 // retrained later with other parameters without the subject.
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <vector>
 
@@ -74,6 +75,13 @@ struct RecordLimits {
 CalibrationRecording record_calibration(eeg::Source& source, eeg::Clock& clock, const ProtocolParams& params,
                                         const std::function<void(const ProgressEvent&)>& progress = {},
                                         const RecordLimits& limits = {});
+
+// A calibration recording on disk: <path>.f32 (little-endian float32, sample-major,
+// interleaved, as the shared data set) and <path>.json (format_version, sampling rate,
+// channel names, events, the protocol and its schedule). Samples come from float32 sources,
+// so the round trip is exact. Throws DataError naming the file on any failure.
+void save_recording(const CalibrationRecording& rec, const std::filesystem::path& path);
+CalibrationRecording load_recording(const std::filesystem::path& path);  // path with or without .json
 
 // Cuts every trial from flicker onset to flicker end + latency and trains (train()).
 TrainResult train_from_recording(const CalibrationRecording& rec, TrainParams params = {});
