@@ -3,6 +3,8 @@
 // Design follows the bilinear-transform Butterworth of scipy.signal.butter and the
 // notch of scipy.signal.iirnotch, so coefficients and outputs agree with scipy.
 // Data convention everywhere: X is (n_channels, n_samples), filtering runs along samples.
+// Every function refuses NaN/inf samples or coefficients with reach::InvalidArgument: a NaN
+// would otherwise stay in a streaming filter's state and spoil every later chunk.
 #include <complex>
 #include <vector>
 
