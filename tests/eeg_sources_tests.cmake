@@ -16,3 +16,10 @@ reach_test(test_file_replay
 add_test(NAME cli.cohort_matches_paper_offline_figures
   COMMAND ${CMAKE_COMMAND} -DREACH=$<TARGET_FILE:reach> -P ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_cohort.cmake)
 set_tests_properties(cli.cohort_matches_paper_offline_figures PROPERTIES LABELS "integration")
+# Hardware through libeegdev, tested with its datafile plugin on the shared GDF file.
+if(TARGET reach_eeg AND EEGDEV_LIBRARY AND EEGDEV_INCLUDE_DIR)
+  reach_test(test_eegdev_source
+    SOURCES integration/test_eegdev_source.cpp
+    LIBS reach_eeg
+    LABELS "integration;needs_data")
+endif()

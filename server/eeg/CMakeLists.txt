@@ -11,3 +11,17 @@ add_library(reach_eeg
 )
 target_include_directories(reach_eeg PUBLIC include)
 target_link_libraries(reach_eeg PUBLIC reach_core PRIVATE PkgConfig::MATIO PkgConfig::BIOSIG nlohmann_json::nlohmann_json)
+
+# Optional: acquisition hardware through libeegdev (scripts/install-deps installs it). Its
+# pkg-config file names dependencies Debian ships without .pc files, so look it up directly.
+find_library(EEGDEV_LIBRARY eegdev)
+find_path(EEGDEV_INCLUDE_DIR eegdev.h)
+if(EEGDEV_LIBRARY AND EEGDEV_INCLUDE_DIR)
+  target_sources(reach_eeg PRIVATE src/eegdev_source.cpp)
+  target_include_directories(reach_eeg PRIVATE ${EEGDEV_INCLUDE_DIR})
+  target_link_libraries(reach_eeg PRIVATE ${EEGDEV_LIBRARY})
+  target_compile_definitions(reach_eeg PUBLIC REACH_HAVE_EEGDEV=1)
+  message(STATUS "libeegdev: ${EEGDEV_LIBRARY} (EegdevSource built)")
+else()
+  message(STATUS "libeegdev not found: EegdevSource not built")
+endif()
