@@ -12,18 +12,7 @@ using json = nlohmann::json;
 std::vector<std::string> default_channel_names() { return {"Pz", "PO3", "POz", "PO4", "PO7", "O1", "Oz", "O2", "PO8"}; }
 
 core::OnlineDecoderParams CalibrationModel::online_params() const {
-  core::OnlineDecoderParams p;
-  p.frequencies_hz = decoder.frequencies_hz;
-  p.n_harmonics = decoder.n_harmonics;
-  p.srate_hz = decoder.srate_hz;
-  p.n_channels = static_cast<int>(channel_names.size());
-  p.window_s = decoder.window_s;
-  p.bandpass_order = decoder.bandpass_order;
-  p.bandpass_low_hz = decoder.bandpass_low_hz;
-  p.bandpass_high_hz = decoder.bandpass_high_hz;
-  p.notch_hz = decoder.notch_hz;
-  p.notch_q = decoder.notch_q;
-  return p;
+  return core::online_params(decoder, static_cast<int>(channel_names.size()));
 }
 
 double CalibrationModel::posterior_difference(const core::Decision& decision) const {

@@ -11,6 +11,21 @@
 #include "reach/core/online.hpp"
 
 namespace reach::core {
+
+OnlineDecoderParams online_params(const FeatureParams& p, int n_channels) {
+  OnlineDecoderParams o;
+  o.frequencies_hz = p.frequencies_hz;
+  o.n_harmonics = p.n_harmonics;
+  o.srate_hz = p.srate_hz;
+  o.n_channels = n_channels;
+  o.window_s = p.window_s;
+  o.bandpass_order = p.bandpass_order;
+  o.bandpass_low_hz = p.bandpass_low_hz;
+  o.bandpass_high_hz = p.bandpass_high_hz;
+  o.notch_hz = p.notch_hz;
+  o.notch_q = p.notch_q;
+  return o;
+}
 namespace {
 
 void check_labels(const Eigen::MatrixXd& features, const std::vector<bool>& is_high) {
@@ -225,18 +240,8 @@ FeatureSet extract_features(const std::vector<Eigen::MatrixXd>& trials, const st
                             "enough samples for one window of " + detail::to_text(p.window_s) + " s after the " +
                                 detail::to_text(p.latency_s) + " s latency");
   }
-  OnlineDecoderParams fp;  // the same filter design (and checks) as the online path
-  fp.frequencies_hz = p.frequencies_hz;
-  fp.n_harmonics = p.n_harmonics;
-  fp.srate_hz = p.srate_hz;
-  fp.n_channels = static_cast<int>(n_channels);
-  fp.window_s = p.window_s;
-  fp.bandpass_order = p.bandpass_order;
-  fp.bandpass_low_hz = p.bandpass_low_hz;
-  fp.bandpass_high_hz = p.bandpass_high_hz;
-  fp.notch_hz = p.notch_hz;
-  fp.notch_q = p.notch_q;
-  const Sos sos = online_preprocessing(fp);
+  // The same filter design (and checks) as the online path.
+  const Sos sos = online_preprocessing(online_params(p, static_cast<int>(n_channels)));
   const auto win_n = static_cast<Eigen::Index>(std::lround(p.window_s * p.srate_hz));
   const CcaReferenceSet refs(p.frequencies_hz, p.n_harmonics, static_cast<int>(win_n), p.srate_hz);
 

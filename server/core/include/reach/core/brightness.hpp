@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "reach/core/gmm.hpp"
+#include "reach/core/online.hpp"
 
 namespace reach::core {
 
@@ -100,6 +101,9 @@ struct FeatureParams {
   double notch_hz = 50.0;       // ≤ 0 disables the notch
   double notch_q = 35.0;
 };
+
+// The online decoder that computes the same features from a live stream of n_channels.
+OnlineDecoderParams online_params(const FeatureParams& p, int n_channels);
 
 struct WindowFeature {
   int trial = 0;          // index into the given trials
