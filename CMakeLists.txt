@@ -35,6 +35,9 @@ pkg_check_modules(BIOSIG REQUIRED IMPORTED_TARGET libbiosig)
 if(EXISTS ${PROJECT_SOURCE_DIR}/sim/CMakeLists.txt)
   add_subdirectory(sim)   # reach_sim: the UR5 in Bullet, its controller and robot adapters
 endif()
+if(EXISTS ${PROJECT_SOURCE_DIR}/db/CMakeLists.txt)
+  add_subdirectory(db)    # reach_db: SQLite migrations, the store and its writer thread
+endif()
 add_subdirectory(server)
 
 if(REACH_BUILD_TESTS)

@@ -1,0 +1,284 @@
+#pragma once
+// The product's store: one SQLite file (WAL, foreign keys on), numbered migrations from
+// db/migrations applied at open inside a transaction, prepared statements only.
+// Knows nothing of HTTP. Thread-safe: every public method may be called from any thread
+// (one connection behind a mutex; WAL keeps readers cheap). Steps and events from the
+// session loops go through StepWriter (writer.hpp), which batches them in transactions.
+//
+// Ids are SQLite rowids (> 0). Times are ISO-8601 UTC strings ("2026-12-13T21:00:00.123Z").
+// JSON columns are stored as text and handed out as nlohmann::json.
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "reach/core/errors.hpp"
+
+namespace reach::db {
+
+// Codes: db.open_failed, db.migration_failed (a migration's SQL failed or the file is newer
+// than this program), db.unwritable (disk full, read-only file), db.busy, db.constraint
+// (a foreign key or unique constraint: the message names it), db.sql (anything else).
+class DbError : public Error {
+public:
+  DbError(const std::string& reason, const std::string& message) : Error("db." + reason, message) {}
+};
+
+std::string utc_now();  // ISO-8601 with milliseconds, "Z"
+
+// A page of a list: items after the cursor, and the cursor of the next page (nullopt: last).
+template <class T>
+struct Page {
+  std::vector<T> items;
+  std::optional<std::int64_t> next;  // pass as `after_id` to get the next page
+};
+
+struct PageRequest {
+  std::int64_t after_id = 0;  // return items with id > after_id, ascending id
+  int limit = 50;             // 1..500
+};
+
+// ---------------------------------------------------------------------------------------------
+struct Subject {
+  std::int64_t id = 0;
+  std::string code;   // unique, e.g. "S01"
+  std::string notes;
+  std::string created_utc, updated_utc;
+};
+
+struct Token {
+  std::int64_t id = 0;
+  std::string role;   // "admin" | "operator" | "supervisor"
+  std::string label;
+  std::string salt_hex;  // random per token
+  std::string hash_hex;  // SHA-256(salt || secret), hex
+  std::string created_utc;
+  std::optional<std::string> revoked_utc;
+};
+
+struct Recording {
+  std::int64_t id = 0;
+  std::int64_t subject_id = 0;
+  std::string origin;     // "calibration" (recorded by the server) | "upload"
+  std::string format;     // "reach-f32" | "gdf" | "edf" | "bdf" | "mat"
+  std::string path;       // relative to the var directory
+  std::int64_t bytes = 0;
+  std::string sha256_hex;
+  double srate_hz = 0.0;
+  int n_channels = 0;
+  std::int64_t n_samples = 0;
+  nlohmann::json meta = nlohmann::json::object();  // file name, channel names, ...
+  std::string created_utc;
+};
+
+struct Calibration {
+  std::int64_t id = 0;
+  std::int64_t subject_id = 0;
+  std::string status = "running";  // "running" | "done" | "failed"
+  nlohmann::json request = nlohmann::json::object();   // the POST body as accepted
+  nlohmann::json progress = nlohmann::json::object();  // {block, trial, n_blocks, ..., fraction}
+  nlohmann::json report;                               // null until done (calib report JSON)
+  std::optional<std::int64_t> model_id;
+  std::optional<std::int64_t> recording_id;
+  nlohmann::json error;                                // null or {"code", "message"}
+  std::string created_utc;
+  std::optional<std::string> finished_utc;
+};
+
+struct Model {
+  std::int64_t id = 0;
+  std::int64_t subject_id = 0;
+  int version = 0;        // 1, 2, ... per subject, assigned by insert_model
+  bool active = false;    // at most one active model per subject
+  std::optional<std::int64_t> calibration_id;
+  nlohmann::json model;   // calib::model_to_json
+  std::string created_utc;
+};
+
+struct Session {
+  std::int64_t id = 0;
+  std::int64_t subject_id = 0;
+  std::optional<std::int64_t> model_id;
+  // "created" | "running" | "paused" | "stopped" (by a person) | "finished" (all trials done)
+  // | "aborted" (server stopped or crashed while it ran) | "failed" (an error ended it)
+  std::string state = "created";
+  nlohmann::json config = nlohmann::json::object();  // the POST body as accepted, defaults filled
+  nlohmann::json error;                              // null or {"code", "message"}
+  std::string created_utc;
+  std::optional<std::string> started_utc, ended_utc;
+};
+
+struct Trial {
+  std::int64_t id = 0;
+  std::int64_t session_id = 0;
+  std::int64_t subject_id = 0;
+  std::string method;  // "proposed" | "dav" | "dv"
+  std::string task;    // "single" | "multi"
+  int index = 0;       // 0-based target (single) or trial (multi) index within the session
+  int attempt = 0;     // 0 = first try; a failed single-target trial is repeated with attempt+1
+  std::string status = "running";  // "running" | "hit" | "failed" | "aborted"
+  nlohmann::json targets = nlohmann::json::array();  // [[x, y], ...] px
+  nlohmann::json metrics;                            // null until ended (task metrics JSON)
+  double start_t_s = 0.0;                            // session time
+  std::optional<double> end_t_s;
+  std::string created_utc;
+};
+
+// One 0.5 s decision step of a trial (issue 6 §3): the units of the columns are in the names.
+struct Step {
+  std::int64_t trial_id = 0;
+  int k = 0;                     // 0-based step index within the trial
+  double t_s = 0.0;              // trial time at the end of the step
+  int cls = -1;                  // predicted class 0..3 (0 up, 1 right, 2 down, 3 left); -1 skipped
+  std::vector<double> rho;       // (4) canonical correlations
+  double alpha = 0.0;            // PSD at the predicted frequency
+  double d = 0.0;                // posterior difference, [-1, 1]
+  double speed_px_s = 0.0;
+  double vx_px_s = 0.0, vy_px_s = 0.0;
+  double cursor_x_px = 0.0, cursor_y_px = 0.0;  // after the step's move
+  double target_x_px = 0.0, target_y_px = 0.0;
+  double tcp_x_mm = 0.0, tcp_y_mm = 0.0, tcp_z_mm = 0.0;  // robot base frame
+  double projected_x_mm = 0.0, projected_y_mm = 0.0;     // the cursor mapped to the board
+  double tracking_error_mm = 0.0;
+};
+
+struct FrameReport {
+  std::int64_t session_id = 0;
+  double refresh_hz = 0.0;
+  std::int64_t frames = 0, dropped = 0;
+  nlohmann::json intervals_ms = nlohmann::json::object();  // {mean, sd, p99, max}
+  std::string created_utc;
+};
+
+struct Event {
+  std::int64_t id = 0;
+  std::optional<std::int64_t> session_id;
+  std::string level = "info";  // "info" | "warning" | "error"
+  std::string kind;            // e.g. "eeg.stalled", "arm.stopped", "server.started"
+  std::string message;
+  nlohmann::json data = nlohmann::json::object();
+  std::string created_utc;
+};
+
+struct TrialFilter {
+  std::optional<std::int64_t> subject_id, session_id;
+  std::optional<std::string> method, task, status;
+};
+
+// What open() found and did.
+struct OpenReport {
+  int schema_version_before = 0;
+  int schema_version = 0;
+  int trials_aborted = 0;        // left "running" by a crash, now "aborted"
+  int sessions_aborted = 0;      // left "running"/"paused"/"created"-and-started, now "aborted"
+  int calibrations_failed = 0;   // left "running", now "failed" (error code server.restarted)
+};
+
+// Added: knobs of open(). The defaults are what the service uses.
+struct StoreOptions {
+  int busy_timeout_ms = 2000;  // how long a write waits for another connection's lock
+  // Empty: the migrations compiled into the library. Else the *.sql files of this directory.
+  std::filesystem::path migrations_dir;
+};
+
+class Store {
+public:
+  // Opens (creating the file and its parent directory if needed), sets WAL, foreign keys and a
+  // busy timeout, applies the pending migrations from migrations_dir in one transaction each
+  // (the version table is schema_version), then recovers what a crash left running.
+  // migrations_dir defaults to the copy compiled into the library (the db/migrations files are
+  // embedded at build time, so the binary works from any directory).
+  static std::unique_ptr<Store> open(const std::filesystem::path& file);
+  static std::unique_ptr<Store> open(const std::filesystem::path& file, const StoreOptions& options);
+  static int newest_migration();  // the schema version this program brings its files to
+  ~Store();
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  const OpenReport& open_report() const;
+  int schema_version() const;
+  std::string integrity_check();  // "ok" or SQLite's report
+  // Added: while on, every write fails with db.unwritable (PRAGMA query_only), e.g. while a
+  // backup copies the file; reads go on.
+  void set_read_only(bool on);
+
+  // Subjects. insert throws DbError("constraint") when the code exists.
+  Subject insert_subject(const std::string& code, const std::string& notes);
+  std::optional<Subject> subject(std::int64_t id);
+  Page<Subject> subjects(const PageRequest& page);
+  // Changes the given fields; nullopt when the id is unknown.
+  std::optional<Subject> update_subject(std::int64_t id, const std::optional<std::string>& code,
+                                        const std::optional<std::string>& notes);
+  // Deletes the subject and everything that belongs to it (recordings' rows, calibrations,
+  // models, sessions, trials, steps). false when the id is unknown.
+  bool delete_subject(std::int64_t id);
+
+  // Tokens.
+  Token insert_token(const std::string& role, const std::string& label, const std::string& salt_hex,
+                     const std::string& hash_hex);
+  std::vector<Token> active_tokens();  // not revoked
+  Page<Token> tokens(const PageRequest& page);
+  bool revoke_token(std::int64_t id);  // false when unknown or already revoked
+
+  // Recordings.
+  Recording insert_recording(const Recording& r);  // id and created_utc assigned
+  std::optional<Recording> recording(std::int64_t id);
+  Page<Recording> recordings(std::int64_t subject_id, const PageRequest& page);
+
+  // Calibrations.
+  Calibration insert_calibration(std::int64_t subject_id, const nlohmann::json& request);
+  std::optional<Calibration> calibration(std::int64_t id);
+  Page<Calibration> calibrations(std::int64_t subject_id, const PageRequest& page);
+  void update_calibration_progress(std::int64_t id, const nlohmann::json& progress);
+  // status "done" (report, model_id, recording_id set) or "failed" (error set); finished_utc now.
+  void finish_calibration(std::int64_t id, const std::string& status, const nlohmann::json& report,
+                          std::optional<std::int64_t> model_id, std::optional<std::int64_t> recording_id,
+                          const nlohmann::json& error);
+
+  // Models. insert_model assigns the next version of the subject; activate=true makes it the
+  // subject's active model (and deactivates the others) in the same transaction.
+  Model insert_model(std::int64_t subject_id, std::optional<std::int64_t> calibration_id,
+                     const nlohmann::json& model, bool activate);
+  std::optional<Model> model(std::int64_t id);
+  std::vector<Model> models(std::int64_t subject_id);  // by version
+  std::optional<Model> active_model(std::int64_t subject_id);
+  bool activate_model(std::int64_t subject_id, std::int64_t model_id);  // false: not that subject's
+
+  // Sessions.
+  Session insert_session(std::int64_t subject_id, std::optional<std::int64_t> model_id,
+                         const nlohmann::json& config);
+  std::optional<Session> session(std::int64_t id);
+  Page<Session> sessions(std::optional<std::int64_t> subject_id, const PageRequest& page);
+  // Sets the state (and started_utc on the first "running", ended_utc on a final state).
+  void set_session_state(std::int64_t id, const std::string& state, const nlohmann::json& error = nullptr);
+  bool subject_has_live_session(std::int64_t subject_id);  // created, running or paused
+
+  // Trials and steps. Steps normally arrive through StepWriter; insert_steps is its batch call.
+  Trial insert_trial(const Trial& t);  // id and created_utc assigned
+  void finish_trial(std::int64_t id, const std::string& status, const nlohmann::json& metrics, double end_t_s);
+  std::optional<Trial> trial(std::int64_t id);
+  Page<Trial> trials(const TrialFilter& filter, const PageRequest& page);
+  std::vector<Step> steps(std::int64_t trial_id);  // by k
+  void insert_steps(const std::vector<Step>& steps);  // one transaction
+
+  // Frame reports and events.
+  void insert_frame_report(const FrameReport& f);
+  std::vector<FrameReport> frame_reports(std::int64_t session_id);
+  Event insert_event(const Event& e);
+  void insert_events(const std::vector<Event>& events);  // one transaction
+  Page<Event> events(std::optional<std::int64_t> session_id, const PageRequest& page);
+
+  // Seconds spent in the last write transactions, for /metrics (each write call records one).
+  std::vector<double> take_write_latencies_s();
+
+private:
+  Store();
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace reach::db
