@@ -1,0 +1,58 @@
+#pragma once
+// Live sessions: POST /sessions builds the parts (EEG source, arm, model, clock) and a
+// task::SessionRunner; its observer stores trials, steps and alerts and publishes the live
+// messages on the WebSocket channel "session/<id>".
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "reach/net/server.hpp"
+#include "reach/service/auth.hpp"
+#include "reach/service/context.hpp"
+#include "reach/service/fair_gate.hpp"
+
+namespace reach::service {
+
+class LiveSession;
+
+class SessionManager {
+public:
+  explicit SessionManager(ServiceContext& ctx);
+  ~SessionManager();
+
+  nlohmann::json create(const nlohmann::json& body);                  // → Session JSON (201)
+  nlohmann::json control(std::int64_t id, const std::string& action);  // start|pause|resume|stop
+  nlohmann::json get(std::int64_t id);
+  nlohmann::json session_json(const db::Session& s);
+  bool subject_live(std::int64_t subject_id);
+  int live_count();
+
+  // WebSocket side of /ws/sessions/{id}.
+  bool exists(std::int64_t id);
+  void on_open(std::int64_t id, const std::shared_ptr<net::WsConnection>& c);
+  void on_message(std::int64_t id, const std::shared_ptr<net::WsConnection>& c, const std::string& text);
+  void on_close(std::int64_t id, const std::shared_ptr<net::WsConnection>& c);
+
+  // Stops every session (running trials end "aborted", arms stopped) and marks them aborted.
+  void shutdown();
+
+private:
+  std::shared_ptr<LiveSession> find(std::int64_t id);
+  void reap();
+  void monitor();
+
+  ServiceContext& ctx_;
+  std::mutex mutex_;
+  std::map<std::int64_t, std::shared_ptr<LiveSession>> live_;
+  std::atomic<bool> stopping_{false};
+  FairGate fast_gate_;  // how many fast sessions compute at once (fast_session_threads)
+  std::thread monitor_;
+};
+
+}  // namespace reach::service

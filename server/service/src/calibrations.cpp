@@ -1,0 +1,287 @@
+#include "reach/service/calibrations.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+#include "reach/calib/protocol.hpp"
+#include "reach/calib/train.hpp"
+#include "reach/eeg/virtual_subject.hpp"
+#include "reach/service/api_util.hpp"
+#include "reach/service/auth.hpp"
+#include "reach/service/scheduling.hpp"
+#include "reach/service/views.hpp"
+
+namespace reach::service {
+
+using nlohmann::json;
+
+struct CalibrationManager::Job {
+  std::int64_t id = 0, subject_id = 0;
+  json request;
+  std::string source_kind;
+  std::uint64_t subject_seed = 1;
+  std::optional<std::int64_t> recording_id;
+  double window_s = 1.0;
+  bool fast = false;
+  std::atomic<bool> cancel{false};
+  std::atomic<bool> done{false};
+  std::mutex mutex;
+  json last_progress;
+  std::thread thread;
+};
+
+namespace {
+
+// Ends the protocol when the server shuts down: record_calibration polls read().
+class CancellableSource final : public eeg::Source {
+public:
+  CancellableSource(eeg::Source& inner, const std::atomic<bool>& cancel) : inner_(inner), cancel_(cancel) {}
+  const eeg::SourceInfo& info() const override { return inner_.info(); }
+  std::optional<eeg::Chunk> read(std::int64_t max_samples) override {
+    if (cancel_.load()) throw Error("server.shutdown", "the server stopped during the calibration");
+    return inner_.read(max_samples);
+  }
+  bool finished() const override { return inner_.finished(); }
+
+private:
+  eeg::Source& inner_;
+  const std::atomic<bool>& cancel_;
+};
+
+std::string file_sha256(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return sha256_hex(data);
+}
+
+}  // namespace
+
+CalibrationManager::CalibrationManager(ServiceContext& ctx) : ctx_(ctx) {}
+CalibrationManager::~CalibrationManager() { shutdown(); }
+
+int CalibrationManager::running() {
+  std::lock_guard lock(mutex_);
+  int n = 0;
+  for (auto& [id, j] : jobs_) n += j->done ? 0 : 1;
+  return n;
+}
+
+bool CalibrationManager::subject_running(std::int64_t subject_id) {
+  std::lock_guard lock(mutex_);
+  for (auto& [id, j] : jobs_)
+    if (j->subject_id == subject_id && !j->done) return true;
+  return false;
+}
+
+json CalibrationManager::create(std::int64_t subject_id, const json& body) {
+  if (!ctx_.store->subject(subject_id)) throw not_found("subject", subject_id);
+  BodyReader b(body);
+  const json& src = b.object("source");
+  const double window_s = b.number("window_s", 0.5, 4.0, 1.0);
+  const std::string pace = b.choice("pace", {"realtime", "fast"}, "realtime");
+  BodyReader sb(src, "source.");
+  auto job = std::make_shared<Job>();
+  job->source_kind = sb.choice("kind", {"virtual", "stream", "recording"});
+  if (job->source_kind == "virtual") job->subject_seed = static_cast<std::uint64_t>(sb.integer("subject_seed", 0, INT64_MAX));
+  if (job->source_kind == "recording") job->recording_id = sb.integer("recording_id", 1, INT64_MAX);
+  sb.finish();
+  b.finish();
+  if (job->source_kind == "stream")
+    throw ApiError(422, "request.impossible", "no EEG stream input is served yet: use a virtual, gaze or recording source", "source.kind");
+  if (job->recording_id) {
+    const auto rec = ctx_.store->recording(*job->recording_id);
+    if (!rec || rec->subject_id != subject_id)
+      throw ApiError(404, "recording.not_found", "subject " + std::to_string(subject_id) + " has no recording " + std::to_string(*job->recording_id), "source.recording_id");
+    if (rec->format != "reach-f32")
+      throw ApiError(422, "request.impossible", "only the server's own calibration recordings carry the protocol's markers; this one is ." + rec->format, "source.recording_id");
+  }
+  if (subject_running(subject_id)) throw ApiError(409, "calibration.conflict", "subject " + std::to_string(subject_id) + " is being calibrated already");
+  job->subject_id = subject_id;
+  job->window_s = window_s;
+  job->fast = pace == "fast";
+  json source = {{"kind", job->source_kind}};
+  if (job->source_kind == "virtual") source["subject_seed"] = job->subject_seed;
+  if (job->recording_id) source["recording_id"] = *job->recording_id;
+  job->request = {{"source", source}, {"window_s", window_s}, {"pace", pace}};
+  const db::Calibration rec = ctx_.store->insert_calibration(subject_id, job->request);
+  job->id = rec.id;
+  {
+    const calib::ProtocolParams protocol;
+    ctx_.store->update_calibration_progress(rec.id, {{"phase", "lead_in"}, {"block", 0}, {"trial", 0}, {"stimulus", -1},
+                                                     {"n_blocks", protocol.n_blocks}, {"n_trials_per_block", protocol.n_stimuli},
+                                                     {"fraction", 0.0}});
+  }
+  {
+    std::lock_guard lock(mutex_);
+    for (auto it = jobs_.begin(); it != jobs_.end();) {  // finished jobs leave memory
+      if (it->second->done) {
+        if (it->second->thread.joinable()) it->second->thread.join();
+        it = jobs_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    jobs_[rec.id] = job;
+    job->thread = std::thread([this, job] { run(job); });
+  }
+  ctx_.log->info("calibration.started", {{"calibration_id", rec.id}, {"subject_id", subject_id}, {"pace", pace}});
+  return {{"id", rec.id}, {"status", "running"}, {"ws", "/ws/calibrations/" + std::to_string(rec.id)}};
+}
+
+void CalibrationManager::on_open(std::int64_t id, const std::shared_ptr<net::WsConnection>& c) {
+  std::shared_ptr<Job> job;
+  {
+    std::lock_guard lock(mutex_);
+    if (auto it = jobs_.find(id); it != jobs_.end()) job = it->second;
+  }
+  json last;
+  if (job) {
+    std::lock_guard lock(job->mutex);
+    last = job->last_progress;
+  }
+  const auto rec = ctx_.store->calibration(id);
+  json hello = base_hello(c->role(), rec ? rec->request.value("pace", "realtime") : "realtime");
+  hello["calibration_id"] = id;
+  hello["status"] = rec ? rec->status : "failed";
+  c->send(hello.dump(), net::Priority::reliable);
+  if (last.is_null() && rec && rec->progress.contains("phase")) {
+    last = rec->progress;
+    last["type"] = "calibration";
+    last["calibration_id"] = id;
+    last["status"] = rec->status;
+  }
+  if (!last.is_null()) c->send(last.dump(), net::Priority::reliable);
+}
+
+void CalibrationManager::run(const std::shared_ptr<Job>& job) {
+  // A fast calibration is headless work: it yields the CPU to realtime sessions.
+  apply_thread_role(job->fast ? ThreadRole::background : ThreadRole::realtime_loop);
+  const std::string channel = "calibration/" + std::to_string(job->id);
+  auto publish = [&](const json& j) { ctx_.server->publish(channel, j.dump(), net::Priority::reliable); };
+  // The last progress message with the final status (and the model or the error).
+  auto final_message = [&](const std::string& status, const json& extra) {
+    json m;
+    {
+      std::lock_guard lock(job->mutex);
+      m = job->last_progress;
+    }
+    if (m.is_null()) {
+      const calib::ProtocolParams protocol;
+      m = {{"type", "calibration"}, {"calibration_id", job->id}, {"phase", "lead_in"}, {"block", 0}, {"trial", 0},
+           {"stimulus", -1}, {"n_blocks", protocol.n_blocks}, {"n_trials_per_block", protocol.n_stimuli}, {"fraction", 0.0}};
+    }
+    m["status"] = status;
+    if (status == "done") {
+      m["phase"] = "done";
+      m["fraction"] = 1.0;
+    }
+    for (auto it = extra.begin(); it != extra.end(); ++it) m[it.key()] = it.value();
+    {
+      std::lock_guard lock(job->mutex);
+      job->last_progress = m;
+    }
+    return m;
+  };
+  try {
+    calib::CalibrationRecording rec;
+    std::optional<std::int64_t> recording_id = job->recording_id;
+    if (job->source_kind == "recording") {
+      const auto r = ctx_.store->recording(*job->recording_id);
+      rec = calib::load_recording(ctx_.var_dir / r->path);
+    } else {
+      calib::ProtocolParams protocol;
+      const auto schedule = calib::calibration_schedule(protocol);
+      std::shared_ptr<eeg::Clock> clock;
+      if (job->fast) clock = std::make_shared<eeg::SimulatedClock>();
+      else clock = std::make_shared<eeg::SteadyClock>();
+      eeg::VirtualSubject subject(eeg::VirtualSubjectConfig::for_subject(job->subject_seed),
+                                  std::make_shared<eeg::ScriptedGaze>(calib::gaze_schedule(schedule)), *clock);
+      CancellableSource source(subject, job->cancel);
+      const int n_total = protocol.n_blocks * protocol.n_stimuli;
+      auto progress = [&](const calib::ProgressEvent& e) {
+        const int done = e.phase == calib::Phase::done ? n_total : e.block * e.n_trials_per_block + e.trial;
+        const json p = {{"phase", calib::to_string(e.phase)},
+                        {"block", e.block},
+                        {"trial", e.trial},
+                        {"stimulus", e.stimulus},
+                        {"n_blocks", e.n_blocks},
+                        {"n_trials_per_block", e.n_trials_per_block},
+                        {"fraction", static_cast<double>(done) / n_total}};
+        json msg = p;
+        msg["type"] = "calibration";
+        msg["calibration_id"] = job->id;
+        msg["status"] = "running";
+        {
+          std::lock_guard lock(job->mutex);
+          job->last_progress = msg;
+        }
+        publish(msg);
+        try {
+          ctx_.store->update_calibration_progress(job->id, p);
+        } catch (const std::exception& ex) {
+          ctx_.log->warning("calibration.progress_not_stored", {{"calibration_id", job->id}, {"error", ex.what()}});
+        }
+      };
+      rec = calib::record_calibration(source, *clock, protocol, progress);
+      // Keep the raw data: var/recordings/calibration-<id>.f32 + .json.
+      const auto dir = ctx_.var_dir / "recordings";
+      std::filesystem::create_directories(dir);
+      const std::string base = "calibration-" + std::to_string(job->id);
+      calib::save_recording(rec, dir / (base + ".json"));
+      db::Recording r;
+      r.subject_id = job->subject_id;
+      r.origin = "calibration";
+      r.format = "reach-f32";
+      r.path = "recordings/" + base + ".json";
+      std::error_code ec;
+      r.bytes = static_cast<std::int64_t>(std::filesystem::file_size(dir / (base + ".f32"), ec));
+      r.sha256_hex = file_sha256(dir / (base + ".f32"));
+      r.srate_hz = rec.recording.srate_hz;
+      r.n_channels = rec.recording.n_channels();
+      r.n_samples = rec.recording.n_samples();
+      r.meta = {{"channel_names", rec.recording.channel_names}, {"calibration_id", job->id},
+                {"source", job->request["source"]}};
+      recording_id = ctx_.store->insert_recording(r).id;
+    }
+    calib::TrainParams tp;
+    tp.features.window_s = job->window_s;
+    const calib::TrainResult result = calib::train_from_recording(rec, tp);
+    json report = calib::report_to_json(result.report);
+    report["n_components"] = result.model.n_components;
+    report["sigma"] = result.model.sigma;
+    report["v_cons_px_s"] = result.model.v_cons_px_s;
+    report["d_m"] = result.model.d_m;
+    report["brightness_accuracy"] = result.model.brightness_accuracy;
+    report["cca_accuracy"] = result.report.cca_accuracy;
+    const db::Model m = ctx_.store->insert_model(job->subject_id, job->id, calib::model_to_json(result.model), true);
+    ctx_.store->finish_calibration(job->id, "done", report, m.id, recording_id, nullptr);
+    publish(final_message("done", {{"model_id", m.id}}));
+    ctx_.log->info("calibration.done", {{"calibration_id", job->id}, {"model_id", m.id},
+                                         {"cca_accuracy", result.report.cca_accuracy},
+                                         {"brightness_accuracy", result.model.brightness_accuracy}});
+  } catch (const std::exception& e) {
+    const auto* re = dynamic_cast<const Error*>(&e);
+    const json error = {{"code", re ? re->code() : std::string("server.internal")}, {"message", e.what()}};
+    try {
+      ctx_.store->finish_calibration(job->id, "failed", nullptr, std::nullopt, std::nullopt, error);
+    } catch (const std::exception& ex) {
+      ctx_.log->error("calibration.not_stored", {{"calibration_id", job->id}, {"error", ex.what()}});
+    }
+    publish(final_message("failed", {{"error", error}}));
+    ctx_.log->warning("calibration.failed", {{"calibration_id", job->id}, {"error", error}});
+  }
+  job->done = true;
+}
+
+void CalibrationManager::shutdown() {
+  std::map<std::int64_t, std::shared_ptr<Job>> jobs;
+  {
+    std::lock_guard lock(mutex_);
+    jobs.swap(jobs_);
+  }
+  for (auto& [id, j] : jobs) j->cancel = true;
+  for (auto& [id, j] : jobs)
+    if (j->thread.joinable()) j->thread.join();
+}
+
+}  // namespace reach::service

@@ -1,0 +1,700 @@
+#include "reach/service/service.hpp"
+
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <algorithm>
+#include <map>
+#include <sstream>
+
+#include "reach/core/errors.hpp"
+#include "reach/db/writer.hpp"
+#include "reach/eeg/biosig_reader.hpp"
+#include "reach/net/server.hpp"
+#include "reach/service/api_util.hpp"
+#include "reach/service/auth.hpp"
+#include "reach/service/calibrations.hpp"
+#include "reach/service/context.hpp"
+#include "reach/service/sessions.hpp"
+#include "reach/service/views.hpp"
+
+#ifndef REACH_VERSION
+#define REACH_VERSION "0.0.0"
+#endif
+#ifndef REACH_WEB_DIST
+#define REACH_WEB_DIST ""
+#endif
+
+namespace reach::service {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+std::string default_web_root() {
+  const std::string dist = REACH_WEB_DIST;
+  if (!dist.empty() && fs::exists(fs::path(dist) / "index.html")) return dist;
+  return "";
+}
+
+namespace {
+
+enum class Access { none, read, write, admin, monitor };  // monitor: admin or supervisor
+
+std::optional<std::string> bearer(const net::Request& r) {
+  const auto h = r.header("authorization");
+  if (!h) return std::nullopt;
+  const std::string& v = *h;
+  if (v.size() > 7 && (v.rfind("Bearer ", 0) == 0 || v.rfind("bearer ", 0) == 0)) return v.substr(7);
+  return std::string();  // present but not a bearer token
+}
+
+std::string client_address(const net::Request& r) {
+  const auto colon = r.remote.rfind(':');
+  return colon == std::string::npos ? r.remote : r.remote.substr(0, colon);
+}
+
+// Means of a metric over trials (nulls skipped); null when there is none.
+json mean_of(const std::vector<db::Trial>& trials, const std::string& key) {
+  double sum = 0;
+  int n = 0;
+  for (const auto& t : trials) {
+    if (!t.metrics.is_object() || !t.metrics.contains(key) || t.metrics[key].is_null()) continue;
+    const auto& v = t.metrics[key];
+    sum += v.is_boolean() ? (v.get<bool>() ? 1.0 : 0.0) : v.get<double>();
+    ++n;
+  }
+  return n ? json(sum / n) : json(nullptr);
+}
+
+}  // namespace
+
+struct Service::Impl {
+  ServeConfig config;
+  Logger& log;
+  std::unique_ptr<db::Store> store;
+  std::unique_ptr<db::StepWriter> writer;
+  std::unique_ptr<TokenAuth> auth;
+  std::unique_ptr<FailureLimiter> limiter;
+  Metrics metrics;
+  std::unique_ptr<net::Server> server;
+  ServiceContext ctx;
+  std::unique_ptr<SessionManager> sessions;
+  std::unique_ptr<CalibrationManager> calibrations;
+  std::optional<std::string> admin_token;
+  std::atomic<std::int64_t>* auth_failures = nullptr;
+  bool started = false, stopped = false;
+
+  Impl(ServeConfig c, Logger& l) : config(std::move(c)), log(l) {}
+
+  // --- the REST edge: auth, errors, metrics ---
+  net::Handler guarded(Access access, std::function<net::Response(const net::Request&, const Principal&)> h) {
+    return [this, access, h = std::move(h)](const net::Request& r) -> net::Response {
+      try {
+        Principal p;
+        if (access != Access::none) {
+          // Failed authentications are limited per address: past the limit, a wrong token gets
+          // 429 (without a verdict) for a minute; a valid token still passes.
+          const std::string who = client_address(r);
+          const auto tok = bearer(r);
+          if (!tok) {
+            ++*auth_failures;
+            auto resp = net::error_response(401, "auth.missing_token", "this route needs an Authorization: Bearer token");
+            resp.headers.push_back({"WWW-Authenticate", "Bearer"});
+            return resp;
+          }
+          const auto principal = auth->verify(*tok);
+          if (!principal) {
+            ++*auth_failures;
+            if (limiter->blocked(who)) {
+              auto resp = net::error_response(429, "auth.rate_limited", "too many failed authentications from " + who + "; wait a minute");
+              resp.headers.push_back({"Retry-After", "60"});
+              return resp;
+            }
+            limiter->failed(who);
+            auto resp = net::error_response(401, "auth.invalid_token", "the token is not valid (unknown, revoked or malformed)");
+            resp.headers.push_back({"WWW-Authenticate", "Bearer error=\"invalid_token\""});
+            return resp;
+          }
+          p = *principal;
+          if ((access == Access::write && !p.can_write()) || (access == Access::admin && !p.is_admin()) ||
+              (access == Access::monitor && p.role != "admin" && p.role != "supervisor"))
+            return net::error_response(403, "auth.forbidden",
+                                       "role " + p.role + " may not " + r.method + " " + r.path);
+        }
+        return h(r, p);
+      } catch (const ApiError& e) {
+        return net::error_response(e.status(), e.code(), e.what(), e.field());
+      } catch (const InvalidArgument& e) {
+        return net::error_response(400, "request.invalid_field", e.what(), e.param());
+      } catch (const db::DbError& e) {
+        if (e.code() == "db.constraint") return net::error_response(409, "request.conflict", e.what());
+        log.error("db.error", {{"path", r.path}, {"code", e.code()}, {"error", e.what()}});
+        if (e.code() == "db.unwritable" || e.code() == "db.busy") {
+          auto resp = net::error_response(503, "server.unavailable", "the database cannot be written now (" + e.code() + "); try again");
+          resp.headers.push_back({"Retry-After", "5"});
+          return resp;
+        }
+        return net::error_response(500, "server.internal", "a database error (" + e.code() + "); the detail is in the server's log");
+      } catch (const Error& e) {
+        return net::error_response(500, e.code(), e.what());
+      } catch (const std::exception& e) {
+        log.error("server.internal", {{"path", r.path}, {"error", e.what()}});
+        return net::error_response(500, "server.internal", e.what());
+      }
+    };
+  }
+
+  // query: the query parameters the route takes; any other is 400 request.unknown_field.
+  void route(const std::string& method, const std::string& pattern, Access access,
+             std::function<net::Response(const net::Request&, const Principal&)> h,
+             std::vector<std::string> query = {}, net::RouteOptions opt = {}) {
+    if (opt.max_body_bytes == net::RouteOptions{}.max_body_bytes) opt.max_body_bytes = config.max_body_kib * 1024;
+    auto checked = [h = std::move(h), query = std::move(query)](const net::Request& r, const Principal& p) {
+      for (const auto& [name, value] : r.query)
+        if (std::find(query.begin(), query.end(), name) == query.end())
+          throw ApiError(400, "request.unknown_field", "'" + name + "' is not a query parameter of " + r.path, name);
+      return h(r, p);
+    };
+    server->route(method, pattern, guarded(access, std::move(checked)), opt);
+  }
+
+  db::Subject require_subject(std::int64_t id) {
+    auto s = store->subject(id);
+    if (!s) throw not_found("subject", id);
+    return *s;
+  }
+
+  void add_routes();
+  void add_websockets();
+};
+
+void Service::Impl::add_routes() {
+  const std::string api = "/api/v1";
+  route("GET", api + "/health", Access::none, [](const net::Request&, const Principal&) {
+    return json_response(200, {{"status", "ok"}, {"version", REACH_VERSION}});
+  });
+  route("GET", api + "/me", Access::read, [](const net::Request&, const Principal& p) {
+    return json_response(200, {{"role", p.role}, {"label", p.label}, {"token_id", p.token_id}});
+  });
+
+  // Tokens (admin).
+  route("POST", api + "/tokens", Access::admin, [this](const net::Request& r, const Principal&) {
+    const json body = parse_body(r);
+    BodyReader b(body);
+    const std::string role = b.choice("role", {"admin", "operator", "supervisor"});
+    const std::string label = b.string("label", 1, 100);
+    b.finish();
+    const auto created = auth->create(role, label);
+    json j = token_json(created.record);
+    j.erase("revoked_utc");
+    j["token"] = created.token;
+    log.info("token.created", {{"token_id", created.record.id}, {"role", role}, {"label", label}});
+    return json_response(201, j);
+  });
+  route("GET", api + "/tokens", Access::admin, [this](const net::Request& r, const Principal&) {
+    return json_response(200, page_json(store->tokens(page_from(r)), token_json));
+  }, {"after", "limit"});
+  route("DELETE", api + "/tokens/{id}", Access::admin, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    if (!auth->revoke(id)) throw not_found("token", id);
+    log.info("token.revoked", {{"token_id", id}});
+    return json_response(204, nullptr);
+  });
+
+  // Subjects.
+  route("POST", api + "/subjects", Access::write, [this](const net::Request& r, const Principal&) {
+    const json body = parse_body(r);
+    BodyReader b(body);
+    const std::string code = b.string("code", 1, 64);
+    if (code.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_.-") != std::string::npos)
+      throw invalid_field("code", "may hold only letters, digits, '_', '.' and '-'");
+    const std::string notes = b.opt_string("notes", 0, 4096).value_or("");
+    b.finish();
+    try {
+      return json_response(201, subject_json(store->insert_subject(code, notes)));
+    } catch (const db::DbError& e) {
+      if (e.code() == "db.constraint") throw ApiError(409, "subject.conflict", "a subject with code '" + code + "' exists", "code");
+      throw;
+    }
+  });
+  route("GET", api + "/subjects", Access::read, [this](const net::Request& r, const Principal&) {
+    return json_response(200, page_json(store->subjects(page_from(r)), subject_json));
+  }, {"after", "limit"});
+  route("GET", api + "/subjects/{id}", Access::read, [this](const net::Request& r, const Principal&) {
+    return json_response(200, subject_json(require_subject(path_id(r))));
+  });
+  route("PATCH", api + "/subjects/{id}", Access::write, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    const json body = parse_body(r);
+    BodyReader b(body);
+    const auto code = b.opt_string("code", 1, 64);
+    if (code && code->find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_.-") != std::string::npos)
+      throw invalid_field("code", "may hold only letters, digits, '_', '.' and '-'");
+    const auto notes = b.opt_string("notes", 0, 4096);
+    b.finish();
+    try {
+      const auto s = store->update_subject(id, code, notes);
+      if (!s) throw not_found("subject", id);
+      return json_response(200, subject_json(*s));
+    } catch (const db::DbError& e) {
+      if (e.code() == "db.constraint") throw ApiError(409, "subject.conflict", "a subject with code '" + code.value_or("") + "' exists", "code");
+      throw;
+    }
+  });
+  route("DELETE", api + "/subjects/{id}", Access::write, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    require_subject(id);
+    if (sessions->subject_live(id) || store->subject_has_live_session(id) || calibrations->subject_running(id))
+      throw ApiError(409, "subject.has_live_session", "subject " + std::to_string(id) + " has a live session or calibration");
+    store->delete_subject(id);
+    log.info("subject.deleted", {{"subject_id", id}});
+    return json_response(204, nullptr);
+  });
+
+  // Recordings.
+  net::RouteOptions upload;
+  upload.max_body_bytes = config.max_upload_mib * 1024 * 1024;
+  upload.stream_body_to = ctx.var_dir / "uploads";
+  fs::create_directories(*upload.stream_body_to);
+  route("POST", api + "/subjects/{id}/recordings", Access::write, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    struct Cleanup {
+      std::optional<fs::path> p;
+      ~Cleanup() {
+        std::error_code ec;
+        if (p) fs::remove(*p, ec);
+      }
+    } cleanup{r.body_file};
+    require_subject(id);
+    const auto fmt_it = r.query.find("format");
+    const std::string format = fmt_it == r.query.end() ? "" : fmt_it->second;
+    if (format != "gdf" && format != "edf" && format != "bdf" && format != "mat")
+      throw invalid_field("format", "'" + format + "' is not gdf | edf | bdf | mat");
+    const auto type = r.header("content-type");
+    if (!type || type->rfind("application/octet-stream", 0) != 0)
+      throw ApiError(415, "http.unsupported_media_type", "upload the file as Content-Type: application/octet-stream");
+    if (!r.body_file || r.body_bytes == 0) throw ApiError(400, "request.missing_field", "the body must hold the file", "body");
+    std::string name = r.query.count("name") ? r.query.at("name") : "upload." + format;
+    if (name.size() > 200) name = name.substr(0, 200);
+    const auto dir = ctx.var_dir / "recordings";
+    fs::create_directories(dir);
+    std::ifstream in(*r.body_file, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    db::Recording rec;
+    rec.subject_id = id;
+    rec.origin = "upload";
+    rec.format = format;
+    rec.bytes = static_cast<std::int64_t>(bytes.size());
+    rec.sha256_hex = sha256_hex(bytes);
+    const std::string stored = "upload-" + rec.sha256_hex.substr(0, 16) + "." + format;
+    rec.path = "recordings/" + stored;
+    rec.meta = {{"file_name", name}};
+    fs::rename(*r.body_file, dir / stored);
+    cleanup.p = dir / stored;  // removed again unless the file is readable
+    if (format != "mat") {
+      try {
+        const auto data = eeg::read_biosig(dir / stored);
+        rec.srate_hz = data.srate_hz;
+        rec.n_channels = data.n_channels();
+        rec.n_samples = data.n_samples();
+        rec.meta["channel_names"] = data.channel_names;
+        rec.meta["n_events"] = data.events.size();
+      } catch (const std::exception& e) {
+        const auto* de = dynamic_cast<const DataError*>(&e);
+        throw ApiError(422, de ? de->code() : "data.parse", std::string("the file is not a readable ") + format + " recording: " + e.what(), "body");
+      }
+    } else {
+      // MATLAB files hold epochs in a layout the uploader knows; the header is checked on use.
+      if (bytes.size() < 128 || bytes.compare(0, 6, "MATLAB") != 0)
+        throw ApiError(422, "data.parse", "the file is not a MATLAB .mat file (no MATLAB header)", "body");
+    }
+    const auto saved = store->insert_recording(rec);
+    cleanup.p.reset();
+    log.info("recording.uploaded", {{"recording_id", saved.id}, {"subject_id", id}, {"bytes", saved.bytes}});
+    return json_response(201, recording_json(saved));
+  }, {"format", "name"}, upload);
+  route("GET", api + "/subjects/{id}/recordings", Access::read, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    require_subject(id);
+    return json_response(200, page_json(store->recordings(id, page_from(r)), recording_json));
+  }, {"after", "limit"});
+  route("GET", api + "/recordings/{id}", Access::read, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    const auto rec = store->recording(id);
+    if (!rec) throw not_found("recording", id);
+    return json_response(200, recording_json(*rec));
+  });
+
+  // Calibrations.
+  route("POST", api + "/subjects/{id}/calibrations", Access::write, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    return json_response(202, calibrations->create(id, parse_body(r)));
+  });
+  route("GET", api + "/subjects/{id}/calibrations", Access::read, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    require_subject(id);
+    return json_response(200, page_json(store->calibrations(id, page_from(r)), calibration_json));
+  }, {"after", "limit"});
+  route("GET", api + "/calibrations/{id}", Access::read, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    const auto c = store->calibration(id);
+    if (!c) throw not_found("calibration", id);
+    return json_response(200, calibration_json(*c));
+  });
+
+  // Models.
+  route("GET", api + "/subjects/{id}/models", Access::read, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    require_subject(id);
+    const auto page = page_from(r);
+    json items = json::array();
+    std::optional<std::int64_t> next;
+    for (const auto& m : store->models(id)) {
+      if (m.id <= page.after_id) continue;
+      if (static_cast<int>(items.size()) == page.limit) {
+        next = items.back()["id"].get<std::int64_t>();
+        break;
+      }
+      items.push_back(model_summary_json(m));
+    }
+    return json_response(200, {{"items", items}, {"next", opt(next)}});
+  }, {"after", "limit"});
+  route("GET", api + "/models/{id}", Access::read, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    const auto m = store->model(id);
+    if (!m) throw not_found("model", id);
+    return json_response(200, model_json(*m));
+  });
+  route("POST", api + "/subjects/{id}/models/{mid}/activate", Access::write, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    const auto mid = path_id(r, "mid");
+    require_subject(id);
+    if (!store->activate_model(id, mid)) throw ApiError(404, "model.not_found", "subject " + std::to_string(id) + " has no model " + std::to_string(mid));
+    return json_response(200, model_summary_json(*store->model(mid)));
+  });
+
+  // Sessions.
+  route("POST", api + "/sessions", Access::write, [this](const net::Request& r, const Principal&) {
+    return json_response(201, sessions->create(parse_body(r)));
+  });
+  route("GET", api + "/sessions", Access::read, [this](const net::Request& r, const Principal&) {
+    const auto subject = query_id(r, "subject_id");
+    std::optional<std::string> state;
+    if (auto it = r.query.find("state"); it != r.query.end() && !it->second.empty()) state = it->second;
+    // Filtering by state keeps paging over the stored order.
+    auto page = store->sessions(subject, page_from(r));
+    json items = json::array();
+    for (const auto& s : page.items)
+      if (!state || s.state == *state) items.push_back(sessions->session_json(s));
+    return json_response(200, {{"items", items}, {"next", opt(page.next)}});
+  }, {"subject_id", "state", "after", "limit"});
+  route("GET", api + "/sessions/{id}", Access::read, [this](const net::Request& r, const Principal&) {
+    return json_response(200, sessions->get(path_id(r)));
+  });
+  route("POST", api + "/sessions/{id}/{action}", Access::write, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    const std::string action = r.params.at("action");
+    if (action != "start" && action != "pause" && action != "resume" && action != "stop")
+      throw ApiError(404, "http.not_found", "no route POST " + r.path);
+    if (!r.body.empty()) {
+      const json body = parse_body(r);
+      BodyReader(body).finish();  // no fields
+    }
+    return json_response(200, sessions->control(id, action));
+  });
+
+  // Trials and results.
+  auto trial_filter = [](const net::Request& r) {
+    db::TrialFilter f;
+    f.subject_id = query_id(r, "subject_id");
+    f.session_id = query_id(r, "session_id");
+    auto text = [&](const char* k, std::initializer_list<const char*> allowed) -> std::optional<std::string> {
+      const auto it = r.query.find(k);
+      if (it == r.query.end() || it->second.empty()) return std::nullopt;
+      for (const char* a : allowed)
+        if (it->second == a) return it->second;
+      std::string list;
+      for (const char* a : allowed) list += (list.empty() ? "" : " | ") + std::string(a);
+      throw invalid_field(k, "'" + it->second + "' is not " + list);
+    };
+    f.method = text("method", {"proposed", "dav", "dv"});
+    f.task = text("task", {"single", "multi"});
+    f.status = text("status", {"running", "hit", "failed", "aborted"});
+    return f;
+  };
+  route("GET", api + "/trials", Access::read, [this, trial_filter](const net::Request& r, const Principal&) {
+    return json_response(200, page_json(store->trials(trial_filter(r), page_from(r)), trial_json));
+  }, {"subject_id", "session_id", "method", "task", "status", "after", "limit"});
+  route("GET", api + "/trials.csv", Access::read, [this, trial_filter](const net::Request& r, const Principal&) {
+    // A page of trials (the same paging as GET /trials), every step of each; the next cursor
+    // in X-Next-After.
+    const auto page = store->trials(trial_filter(r), page_from(r));
+    std::string csv = trials_csv_header();
+    for (const auto& t : page.items) csv += trial_csv_rows(t, store->steps(t.id));
+    net::Response resp;
+    resp.content_type = "text/csv; charset=utf-8";
+    resp.body = std::move(csv);
+    resp.headers.push_back({"Content-Disposition", "attachment; filename=\"trials.csv\""});
+    if (page.next) resp.headers.push_back({"X-Next-After", std::to_string(*page.next)});
+    return resp;
+  }, {"subject_id", "session_id", "method", "task", "status", "after", "limit"});
+  route("GET", api + "/trials/{id}", Access::read, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    const auto t = store->trial(id);
+    if (!t) throw not_found("trial", id);
+    json j = trial_json(*t);
+    json steps = json::array();
+    for (const auto& s : store->steps(id)) steps.push_back(step_json(s));
+    j["steps"] = steps;
+    return json_response(200, j);
+  });
+  route("GET", api + "/results/summary", Access::read, [this](const net::Request& r, const Principal&) {
+    db::TrialFilter f;
+    f.subject_id = query_id(r, "subject_id");
+    if (f.subject_id) require_subject(*f.subject_id);
+    std::map<std::string, std::map<std::string, std::vector<db::Trial>>> by;  // method → task → ended trials
+    db::PageRequest p;
+    p.limit = 500;
+    for (;;) {
+      auto page = store->trials(f, p);
+      for (auto& t : page.items)
+        if (t.status == "hit" || t.status == "failed") by[t.method][t.task].push_back(std::move(t));
+      if (!page.next) break;
+      p.after_id = *page.next;
+    }
+    json methods = json::object();
+    for (const char* m : {"proposed", "dav", "dv"}) {
+      json per_task = json::object();
+      for (const char* tk : {"single", "multi"}) {
+        const auto& trials = by[m][tk];
+        int hits = 0, failures = 0;
+        for (const auto& t : trials) {
+          hits += t.status == "hit";
+          failures += t.status == "failed";
+        }
+        // Reaching time and distances over hits (a failed trial has no reaching time).
+        std::vector<db::Trial> hit_trials;
+        for (const auto& t : trials)
+          if (t.status == "hit") hit_trials.push_back(t);
+        per_task[tk] = {{"n_trials", trials.size()},
+                        {"n_hits", hits},
+                        {"reaching_time_s", mean_of(hit_trials, "reaching_time_s")},
+                        {"final_distance_px", mean_of(trials, "final_distance_px")},
+                        {"last4_distance_px", mean_of(trials, "last4_distance_px")},
+                        {"deceleration_success", mean_of(hit_trials, "deceleration_success")},
+                        {"failures", failures},
+                        {"tracking_error_mean_mm", mean_of(trials, "tracking_error_mean_mm")}};
+      }
+      methods[m] = per_task;
+    }
+    return json_response(200, {{"subject_id", opt(f.subject_id)}, {"methods", methods}});
+  }, {"subject_id"});
+  route("GET", api + "/events", Access::read, [this](const net::Request& r, const Principal&) {
+    return json_response(200, page_json(store->events(query_id(r, "session_id"), page_from(r)), event_json));
+  }, {"session_id", "after", "limit"});
+
+  // Prometheus.
+  route("GET", "/metrics", config.metrics_public ? Access::none : Access::monitor, [this](const net::Request&, const Principal&) {
+    for (double s : store->take_write_latencies_s()) ctx.db_write_latency->observe(s);
+    net::Response resp;
+    resp.content_type = "text/plain; version=0.0.4; charset=utf-8";
+    resp.body = metrics.render();
+    return resp;
+  });
+}
+
+void Service::Impl::add_websockets() {
+  // Token: ?token=... or the subprotocol "bearer.<token>" beside "reach.v1".
+  auto upgrade = [this](const net::Request& r, const std::string& kind) -> net::WsAccept {
+    net::WsAccept a;
+    try {
+      const auto id = path_id(r);
+      const bool known = kind == "session" ? sessions->exists(id) : store->calibration(id).has_value();
+      std::string token;
+      bool offered_v1 = false;
+      if (auto it = r.query.find("token"); it != r.query.end()) token = it->second;
+      if (auto proto = r.header("sec-websocket-protocol")) {
+        std::stringstream ss(*proto);
+        for (std::string item; std::getline(ss, item, ',');) {
+          const auto b = item.find_first_not_of(' ');
+          item = b == std::string::npos ? "" : item.substr(b);
+          while (!item.empty() && item.back() == ' ') item.pop_back();
+          if (item == "reach.v1") offered_v1 = true;
+          else if (item.rfind("bearer.", 0) == 0) token = item.substr(7);
+        }
+      }
+      const std::string who = client_address(r);
+      if (token.empty()) {
+        a.refusal = net::error_response(401, "auth.missing_token", "a WebSocket needs ?token= or the subprotocol bearer.<token>");
+        return a;
+      }
+      const auto p = auth->verify(token);
+      if (!p) {
+        ++*auth_failures;
+        if (limiter->blocked(who)) {
+          a.refusal = net::error_response(429, "auth.rate_limited", "too many failed authentications from " + who);
+          return a;
+        }
+        limiter->failed(who);
+        a.refusal = net::error_response(401, "auth.invalid_token", "the token is not valid (unknown, revoked or malformed)");
+        return a;
+      }
+      if (!known) {
+        a.refusal = net::error_response(404, kind + ".not_found", "no " + kind + " with id " + std::to_string(id));
+        return a;
+      }
+      a.accept = true;
+      a.channel = kind + "/" + std::to_string(id);
+      a.role = p->role;
+      if (offered_v1) a.subprotocol = "reach.v1";
+    } catch (const ApiError& e) {
+      a.refusal = net::error_response(e.status(), e.code(), e.what(), e.field());
+    }
+    return a;
+  };
+  auto channel_id = [](const std::shared_ptr<net::WsConnection>& c) {
+    return std::stoll(c->channel().substr(c->channel().find('/') + 1));
+  };
+  net::WsRoute sess;
+  sess.on_upgrade = [upgrade](const net::Request& r) { return upgrade(r, "session"); };
+  sess.on_open = [this, channel_id](const std::shared_ptr<net::WsConnection>& c) { sessions->on_open(channel_id(c), c); };
+  sess.on_message = [this, channel_id](const std::shared_ptr<net::WsConnection>& c, const std::string& text) {
+    sessions->on_message(channel_id(c), c, text);
+  };
+  sess.on_close = [this, channel_id](const std::shared_ptr<net::WsConnection>& c) { sessions->on_close(channel_id(c), c); };
+  server->websocket("/ws/sessions/{id}", sess);
+
+  net::WsRoute cal;
+  cal.on_upgrade = [upgrade](const net::Request& r) { return upgrade(r, "calibration"); };
+  cal.on_open = [this, channel_id](const std::shared_ptr<net::WsConnection>& c) { calibrations->on_open(channel_id(c), c); };
+  cal.on_message = [](const std::shared_ptr<net::WsConnection>& c, const std::string& text) {
+    json reply = {{"type", "pong"}};
+    try {
+      const json m = json::parse(text);
+      if (!m.is_object() || m.value("type", "") != "ping" || m.size() != 1)
+        reply = {{"type", "error"}, {"code", "ws.not_applicable"}, {"message", "a calibration channel takes only pings"}, {"field", "type"}};
+    } catch (const json::parse_error&) {
+      reply = {{"type", "error"}, {"code", "request.malformed_json"}, {"message", "the message is not valid JSON"}, {"field", nullptr}};
+    }
+    c->send(reply.dump(), net::Priority::reliable);
+  };
+  server->websocket("/ws/calibrations/{id}", cal);
+}
+
+Service::Service(ServeConfig config, Logger& log) : impl_(std::make_unique<Impl>(std::move(config), log)) {}
+Service::~Service() { shutdown(); }
+
+void Service::start() {
+  auto& m = *impl_;
+  const fs::path var = m.config.var_dir();
+  fs::create_directories(var);
+  m.store = db::Store::open(m.config.db);
+  const auto& rep = m.store->open_report();
+  m.log.info("db.opened", {{"path", m.config.db},
+                           {"schema_version", rep.schema_version},
+                           {"migrated_from", rep.schema_version_before},
+                           {"trials_aborted", rep.trials_aborted},
+                           {"sessions_aborted", rep.sessions_aborted},
+                           {"calibrations_failed", rep.calibrations_failed}});
+  m.writer = std::make_unique<db::StepWriter>(*m.store, db::WriterParams{}, [&m](const db::DbError& e) {
+    m.log.error("db.write_failed", {{"error", e.what()}, {"code", e.code()}});
+  });
+  m.auth = std::make_unique<TokenAuth>(*m.store);
+  m.limiter = std::make_unique<FailureLimiter>(m.config.auth_failures_per_minute);
+  if (!m.auth->has_admin()) {
+    const auto created = m.auth->create("admin", "created at first start");
+    m.admin_token = created.token;
+    const fs::path file = var / "admin.token";
+    {
+      std::ofstream out(file, std::ios::trunc);
+      out << created.token << "\n";
+    }
+    ::chmod(file.c_str(), S_IRUSR | S_IWUSR);
+    m.log.info("auth.admin_token_created", {{"file", file.string()}});
+  }
+
+  net::ServerConfig sc;
+  sc.bind_address = m.config.bind;
+  sc.port = m.config.port;
+  sc.n_io_threads = m.config.io_threads;
+  sc.n_worker_threads = m.config.worker_threads;
+  sc.limits.allowed_origins = m.config.allowed_origins;
+  sc.limits.ws_send_queue = m.config.ws_send_queue;
+  sc.limits.ws_idle_timeout_s = m.config.ws_idle_timeout_s;
+  m.server = std::make_unique<net::Server>(sc);
+
+  m.ctx.config = m.config;
+  m.ctx.var_dir = var;
+  m.ctx.store = m.store.get();
+  m.ctx.writer = m.writer.get();
+  m.ctx.server = m.server.get();
+  m.ctx.metrics = &m.metrics;
+  m.ctx.log = &m.log;
+  m.ctx.decode_latency = &m.metrics.histogram("reach_decode_step_seconds", "Wall time of one decision step (decode + velocity law)", log_buckets(1e-5, 1.0, 20));
+  m.ctx.realtime_decode_latency = &m.metrics.histogram("reach_realtime_decode_step_seconds",
+                                                       "Wall time of one decision step of a realtime session", log_buckets(1e-5, 1.0, 20));
+  m.ctx.step_jitter = &m.metrics.histogram("reach_realtime_step_jitter_seconds",
+                                           "Realtime sessions: |wall time between two decision steps - 0.5 s|", log_buckets(1e-5, 1.0, 20));
+  m.ctx.db_write_latency = &m.metrics.histogram("reach_db_write_seconds", "Wall time of one database write transaction", latency_buckets_s());
+  m.ctx.steps_total = &m.metrics.counter("reach_steps_total", "Decision steps taken by all sessions");
+  m.ctx.trials_total = &m.metrics.counter("reach_trials_total", "Trials ended (hit, failed or aborted)");
+  m.ctx.alerts_total = &m.metrics.counter("reach_alerts_total", "Alerts raised by sessions");
+  m.auth_failures = &m.metrics.counter("reach_auth_failures_total", "Requests refused for a missing or invalid token");
+  m.sessions = std::make_unique<SessionManager>(m.ctx);
+  m.calibrations = std::make_unique<CalibrationManager>(m.ctx);
+  auto* server = m.server.get();
+  auto* sessions = m.sessions.get();
+  auto* calibrations = m.calibrations.get();
+  auto* writer = m.writer.get();
+  m.metrics.gauge_fn("reach_sessions_live", "Sessions created, running or paused", [sessions] { return sessions->live_count(); });
+  m.metrics.gauge_fn("reach_calibrations_running", "Calibration jobs running", [calibrations] { return calibrations->running(); });
+  m.metrics.gauge_fn("reach_ws_clients", "WebSocket connections open", [server] { return static_cast<double>(server->stats().ws_connections); });
+  m.metrics.gauge_fn("reach_http_connections", "HTTP connections open", [server] { return static_cast<double>(server->stats().http_connections); });
+  m.metrics.gauge_fn("reach_http_requests_total", "HTTP requests served", [server] { return static_cast<double>(server->stats().requests_total); }, true);
+  m.metrics.gauge_fn("reach_ws_messages_sent_total", "WebSocket messages sent", [server] { return static_cast<double>(server->stats().ws_messages_sent); }, true);
+  m.metrics.gauge_fn("reach_ws_frames_dropped_total", "State/arm frames dropped for slow WebSocket clients", [server] { return static_cast<double>(server->stats().ws_messages_dropped); }, true);
+  m.metrics.gauge_fn("reach_ws_slow_closed_total", "WebSocket clients closed for falling behind", [server] { return static_cast<double>(server->stats().ws_slow_closed); }, true);
+  m.metrics.gauge_fn("reach_db_pending_records", "Steps and events waiting for the database writer", [writer] { return static_cast<double>(writer->pending()); });
+  m.metrics.gauge_fn("reach_db_dropped_records_total", "Steps and events dropped because the writer queue was full", [writer] { return static_cast<double>(writer->dropped()); }, true);
+
+  m.add_routes();
+  m.add_websockets();
+  std::string web = m.config.web_root.empty() ? default_web_root() : m.config.web_root;
+  if (!web.empty()) m.server->static_files("/", web);
+  m.server->start();
+  m.started = true;
+  if (m.config.bind != "127.0.0.1" && m.config.bind != "::1" && m.config.bind != "localhost")
+    m.log.warning("server.exposed", {{"bind", m.config.bind},
+                                     {"message", "listening beyond loopback without TLS: put a TLS-terminating proxy in front (see docker-compose.yml)"}});
+  m.log.info("server.started", {{"bind", m.config.bind}, {"port", m.server->port()}, {"web_root", web},
+                                {"version", REACH_VERSION}});
+  m.writer->enqueue(db::Event{0, std::nullopt, "info", "server.started", "listening on " + m.config.bind + ":" + std::to_string(m.server->port()),
+                              json::object(), ""});
+}
+
+std::uint16_t Service::port() const { return impl_->server ? impl_->server->port() : 0; }
+const std::optional<std::string>& Service::created_admin_token() const { return impl_->admin_token; }
+const db::OpenReport& Service::open_report() const { return impl_->store->open_report(); }
+
+void Service::shutdown() {
+  auto& m = *impl_;
+  if (!m.started || m.stopped) return;
+  m.stopped = true;
+  m.log.info("server.stopping");
+  if (m.sessions) m.sessions->shutdown();          // arms stopped, running trials aborted
+  if (m.calibrations) m.calibrations->shutdown();  // running jobs end failed (server.shutdown)
+  if (m.server) m.server->stop();
+  if (m.writer) {
+    m.writer->enqueue(db::Event{0, std::nullopt, "info", "server.stopped", "shut down cleanly", json::object(), ""});
+    m.writer->flush();
+  }
+  m.sessions.reset();
+  m.calibrations.reset();
+  m.writer.reset();
+  m.log.info("server.stopped");
+}
+
+}  // namespace reach::service

@@ -1,0 +1,241 @@
+#include "reach/service/views.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/Geometry>
+
+#include "reach/core/velocity.hpp"
+#include "reach/eeg/virtual_subject.hpp"
+#include "reach/service/api_util.hpp"
+#include "reach/sim/board.hpp"
+
+#ifndef REACH_VERSION
+#define REACH_VERSION "0.0.0"
+#endif
+
+namespace reach::service {
+namespace {
+using nlohmann::json;
+json xy(const Eigen::Vector2d& v) { return json::array({v.x(), v.y()}); }
+json xyz(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+// JSON has no NaN: a non-finite number is null.
+json num(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+}  // namespace
+
+json subject_json(const db::Subject& s) {
+  return {{"id", s.id}, {"code", s.code}, {"notes", s.notes}, {"created_utc", s.created_utc}, {"updated_utc", s.updated_utc}};
+}
+
+json token_json(const db::Token& t) {
+  return {{"id", t.id}, {"role", t.role}, {"label", t.label}, {"created_utc", t.created_utc}, {"revoked_utc", opt(t.revoked_utc)}};
+}
+
+json recording_json(const db::Recording& r) {
+  return {{"id", r.id},         {"subject_id", r.subject_id}, {"origin", r.origin},   {"format", r.format},
+          {"bytes", r.bytes},   {"sha256", r.sha256_hex},     {"srate_hz", r.srate_hz}, {"n_channels", r.n_channels},
+          {"n_samples", r.n_samples}, {"meta", r.meta},       {"created_utc", r.created_utc}};
+}
+
+json calibration_json(const db::Calibration& c) {
+  return {{"id", c.id},
+          {"subject_id", c.subject_id},
+          {"status", c.status},
+          {"request", c.request},
+          {"progress", c.progress},
+          {"report", c.report},
+          {"model_id", opt(c.model_id)},
+          {"recording_id", opt(c.recording_id)},
+          {"error", c.error},
+          {"created_utc", c.created_utc},
+          {"finished_utc", opt(c.finished_utc)},
+          {"ws", "/ws/calibrations/" + std::to_string(c.id)}};
+}
+
+json model_summary_json(const db::Model& m) {
+  return {{"id", m.id},         {"subject_id", m.subject_id},            {"version", m.version},
+          {"active", m.active}, {"calibration_id", opt(m.calibration_id)}, {"created_utc", m.created_utc}};
+}
+
+json model_json(const db::Model& m) {
+  json j = model_summary_json(m);
+  j["model"] = m.model;
+  return j;
+}
+
+json trial_json(const db::Trial& t) {
+  return {{"id", t.id},
+          {"session_id", t.session_id},
+          {"subject_id", t.subject_id},
+          {"method", t.method},
+          {"task", t.task},
+          {"index", t.index},
+          {"attempt", t.attempt},
+          {"status", t.status},
+          {"targets", t.targets},
+          {"metrics", t.metrics},
+          {"start_t_s", t.start_t_s},
+          {"end_t_s", opt(t.end_t_s)},
+          {"created_utc", t.created_utc}};
+}
+
+json step_json(const db::Step& s) {
+  return {{"k", s.k},
+          {"t", s.t_s},
+          {"class", s.cls},
+          {"rho", s.rho},
+          {"alpha", num(s.alpha)},
+          {"d", num(s.d)},
+          {"speed", s.speed_px_s},
+          {"velocity", json::array({s.vx_px_s, s.vy_px_s})},
+          {"cursor", json::array({s.cursor_x_px, s.cursor_y_px})},
+          {"target", json::array({s.target_x_px, s.target_y_px})},
+          {"robot_tcp", json::array({s.tcp_x_mm, s.tcp_y_mm, s.tcp_z_mm})},
+          {"projected", json::array({s.projected_x_mm, s.projected_y_mm})},
+          {"tracking_error_mm", s.tracking_error_mm}};
+}
+
+json event_json(const db::Event& e) {
+  return {{"id", e.id},       {"session_id", opt(e.session_id)}, {"level", e.level},
+          {"kind", e.kind},   {"message", e.message},            {"data", e.data},
+          {"created_utc", e.created_utc}};
+}
+
+json metrics_json(const task::TrialMetrics& m) {
+  return {{"status", m.status},
+          {"reaching_time_s", opt(m.reaching_time_s)},
+          {"final_distance_px", num(m.final_distance_px)},
+          {"last4_distance_px", num(m.last4_distance_px)},
+          {"deceleration_success", m.deceleration_success ? json(*m.deceleration_success) : json(nullptr)},
+          {"failures", m.failures},
+          {"targets_hit", m.targets_hit},
+          {"n_steps", m.n_steps},
+          {"tracking_error_mean_mm", num(m.tracking_error_mean_mm)},
+          {"tracking_error_final_mm", num(m.tracking_error_final_mm)},
+          {"tracking_error_mean_norm", num(m.tracking_error_mean_norm)},
+          {"tracking_error_final_norm", num(m.tracking_error_final_norm)}};
+}
+
+db::Step to_db_step(const task::StepRecord& s, std::int64_t trial_id) {
+  db::Step d;
+  d.trial_id = trial_id;
+  d.k = s.k;
+  d.t_s = s.t_s;
+  d.cls = s.cls;
+  d.rho = s.rho;
+  d.alpha = s.alpha;
+  d.d = s.d;
+  d.speed_px_s = s.speed_px_s;
+  d.vx_px_s = s.velocity_px_s.x();
+  d.vy_px_s = s.velocity_px_s.y();
+  d.cursor_x_px = s.cursor_px.x();
+  d.cursor_y_px = s.cursor_px.y();
+  d.target_x_px = s.target_px.x();
+  d.target_y_px = s.target_px.y();
+  d.tcp_x_mm = s.tcp_mm.x();
+  d.tcp_y_mm = s.tcp_mm.y();
+  d.tcp_z_mm = s.tcp_mm.z();
+  d.projected_x_mm = s.projected_mm.x();
+  d.projected_y_mm = s.projected_mm.y();
+  d.tracking_error_mm = s.tracking_error_mm;
+  return d;
+}
+
+json step_message(const task::StepRecord& s, std::optional<std::int64_t> trial_id) {
+  json j = step_json(to_db_step(s, trial_id.value_or(0)));
+  j["type"] = "step";
+  j["trial_id"] = opt(trial_id);
+  j["trial_index"] = s.trial_index;
+  j["attempt"] = s.attempt;
+  return j;
+}
+
+json state_message(const task::StateFrame& f, task::SessionState state) {
+  return {{"type", "state"},
+          {"t", f.t_s},
+          {"phase", task::to_string(f.phase)},
+          {"session_state", task::to_string(state)},
+          {"trial_index", f.trial_index},
+          {"attempt", f.attempt},
+          {"target_index", f.target_index},
+          {"n_trials", f.n_trials},
+          {"trial_t", f.trial_t_s},
+          {"cursor", xy(f.cursor_px)},
+          {"target", f.target_px ? xy(*f.target_px) : json(nullptr)},
+          {"velocity", xy(f.velocity_px_s)}};
+}
+
+json arm_message(const sim::ArmState& a) {
+  json q = json::array(), qd = json::array();
+  for (int i = 0; i < 6; ++i) {
+    q.push_back(a.q_rad[i]);
+    qd.push_back(a.qd_radps[i]);
+  }
+  const Eigen::Quaterniond r(a.tcp_pose.rotation());
+  const Eigen::Vector3d p = a.tcp_pose.translation() * 1000.0;
+  return {{"type", "arm"},
+          {"t", a.t_s},
+          {"q", q},
+          {"qd", qd},
+          {"tcp", {{"position_mm", xyz(p)}, {"quaternion_wxyz", json::array({r.w(), r.x(), r.y(), r.z()})}}},
+          {"tcp_speed_mm_s", a.tcp_velocity_mps.norm() * 1000.0},
+          {"flags",
+           {{"moving", a.flags.moving},
+            {"at_boundary", a.flags.at_boundary},
+            {"speed_capped", a.flags.speed_capped},
+            {"joint_speed_scaled", a.flags.joint_speed_scaled},
+            {"watchdog_tripped", a.flags.watchdog_tripped},
+            {"near_singularity", a.flags.near_singularity},
+            {"at_joint_limit", a.flags.at_joint_limit},
+            {"disconnected", a.flags.disconnected}}}};
+}
+
+json base_hello(const std::string& role, const std::string& pace) {
+  static const char* directions[] = {"up", "right", "down", "left"};
+  json stimuli = json::array();
+  const auto& st = eeg::paper_stimuli();
+  for (std::size_t i = 0; i < st.size(); ++i)
+    stimuli.push_back({{"index", i},
+                       {"cls", st[i].cls - 1},
+                       {"direction", directions[(st[i].cls - 1) & 3]},
+                       {"freq_hz", st[i].freq_hz},
+                       {"luminance", static_cast<int>(st[i].luminance)}});
+  const sim::Board board;
+  const core::Workspace ws;
+  return {{"type", "hello"},
+          {"role", role},
+          {"pace", pace},
+          {"workspace", {{"width_px", ws.width_px}, {"height_px", ws.height_px}}},
+          {"board",
+           {{"x_min_m", board.x_min_m},
+            {"x_max_m", board.x_max_m},
+            {"y_min_m", board.y_min_m},
+            {"y_max_m", board.y_max_m},
+            {"surface_z_m", board.surface_z_m}}},
+          {"stimuli", stimuli},
+          {"refresh_hint_hz", 60},
+          {"server_version", REACH_VERSION}};
+}
+
+std::string trials_csv_header() {
+  return "trial_id,session_id,subject_id,method,task,index,attempt,status,k,t_s,class,rho_0,rho_1,rho_2,rho_3,alpha,d,"
+         "speed_px_s,vx_px_s,vy_px_s,cursor_x_px,cursor_y_px,target_x_px,target_y_px,tcp_x_mm,tcp_y_mm,tcp_z_mm,"
+         "projected_x_mm,projected_y_mm,tracking_error_mm\r\n";
+}
+
+std::string trial_csv_rows(const db::Trial& t, const std::vector<db::Step>& steps) {
+  std::ostringstream o;
+  o.precision(17);
+  for (const auto& s : steps) {
+    o << t.id << ',' << t.session_id << ',' << t.subject_id << ',' << t.method << ',' << t.task << ',' << t.index << ','
+      << t.attempt << ',' << t.status << ',' << s.k << ',' << s.t_s << ',' << s.cls;
+    for (int i = 0; i < 4; ++i) o << ',' << (i < static_cast<int>(s.rho.size()) ? s.rho[i] : 0.0);
+    o << ',' << s.alpha << ',' << s.d << ',' << s.speed_px_s << ',' << s.vx_px_s << ',' << s.vy_px_s << ','
+      << s.cursor_x_px << ',' << s.cursor_y_px << ',' << s.target_x_px << ',' << s.target_y_px << ',' << s.tcp_x_mm
+      << ',' << s.tcp_y_mm << ',' << s.tcp_z_mm << ',' << s.projected_x_mm << ',' << s.projected_y_mm << ','
+      << s.tracking_error_mm << "\r\n";
+  }
+  return o.str();
+}
+
+}  // namespace reach::service

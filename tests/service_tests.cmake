@@ -1,0 +1,14 @@
+# The service (`reach serve`): configuration, tokens, metrics and request checks; then the
+# whole product driven headless through REST + WebSocket on loopback.
+reach_test(test_service_units
+  SOURCES unit/test_service_config.cpp
+  LIBS reach_service
+  LABELS unit)
+
+# Headless: a real `reach serve` on loopback, driven by Python (requests, websocket-client),
+# every response checked against proto/ (scripts/proto_check.py).
+foreach(t e2e_study auth_and_bad_input crash_safety websocket)
+  add_test(NAME service.${t}
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/service/test_${t}.py $<TARGET_FILE:reach>)
+  set_tests_properties(service.${t} PROPERTIES LABELS "integration" TIMEOUT 600)
+endforeach()
