@@ -16,5 +16,7 @@ Runner add_calibrate_command(CLI::App& app);
 Runner add_cohort_command(CLI::App& app);
 Runner add_speed_command(CLI::App& app);
 Runner add_arm_command(CLI::App& app);
+Runner add_serve_command(CLI::App& app);
+Runner add_experiment_command(CLI::App& app);
 
 }  // namespace reach::app

@@ -23,6 +23,8 @@ int main(int argc, char** argv) {
   commands["cohort"] = reach::app::add_cohort_command(app);
   commands["speed"] = reach::app::add_speed_command(app);
   commands["arm"] = reach::app::add_arm_command(app);
+  commands["serve"] = reach::app::add_serve_command(app);
+  commands["experiment"] = reach::app::add_experiment_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,120 @@
+// `reach experiment`: the paper's whole experiment on the virtual cohort, headless (issue 8):
+// calibration, single- and multi-target tasks with the three methods per subject, subjects in
+// parallel, then the analysis (tables, RM-ANOVA, figures, report.md) into --out.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <mutex>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "reach/core/errors.hpp"
+#include "reach/study/analysis.hpp"
+#include "reach/study/protocol.hpp"
+#include "reach/study/report.hpp"
+
+namespace reach::app {
+namespace {
+
+struct ExperimentArgs {
+  int subjects = 10;
+  std::uint64_t seed = 1;
+  std::string out;
+  bool json = false, quiet = false;
+  int jobs = 2;
+  double window_s = 1.0;
+  std::string from_trials;  // analyse this trials.csv instead of simulating
+};
+
+// The analysis alone, on a table of trials recorded anywhere (real people's sessions).
+int analyse_file(const ExperimentArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::ifstream f(a.from_trials);
+  if (!f) throw InvalidArgument("--from-trials", "'" + a.from_trials + "'", "a readable trials.csv");
+  study::ReportInputs in;
+  in.provenance = "Trials read from " + a.from_trials + " (`reach experiment --from-trials`).";
+  in.trials = study::read_trials_csv(f);
+  const study::Analysis analysis = study::analyse(in.trials);
+  if (!a.out.empty()) study::write_report(a.out, in, analysis);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << study::summary_json(analysis, wall).dump() << "\n";
+  return 0;
+}
+
+int run(const ExperimentArgs& a) {
+  if (!a.from_trials.empty()) return analyse_file(a);
+  const auto t0 = std::chrono::steady_clock::now();
+  study::StudyConfig cfg;
+  cfg.subjects = a.subjects;
+  cfg.seed = a.seed;
+  cfg.jobs = a.jobs;
+  cfg.window_s = a.window_s;
+  cfg.keep_steps = !a.out.empty();
+  cfg.validate();
+  const bool tty = isatty(STDERR_FILENO) && !a.quiet;
+  if (tty)
+    cfg.progress = [t0](int done, int total) {
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const int width = 30, filled = total ? done * width / total : 0;
+      std::fprintf(stderr, "\rexperiment [%s%s] %d/%d sessions  %.0f s", std::string(filled, '#').c_str(),
+                   std::string(width - filled, '.').c_str(), done, total, el);
+      std::fflush(stderr);
+    };
+  const study::StudyResult result = study::run_study(cfg);
+  if (tty) std::fprintf(stderr, "\n");
+
+  study::ReportInputs in;
+  in.provenance = "Virtual cohort: subjects 1–" + std::to_string(a.subjects) + " of the default cohort, seed " +
+                  std::to_string(a.seed) + ", decoder window " + study::number(a.window_s) +
+                  " s; simulated clocks and the simulated UR5 (`reach experiment`). Simulated experiment time " +
+                  std::to_string(static_cast<long long>(result.experiment_time_s() / 60.0 + 0.5)) + " min.";
+  in.subjects = result.all_subjects();
+  in.trials = result.all_trials();
+  in.steps = result.all_steps();
+  if (!result.subjects.empty()) {
+    in.features_subject = result.subjects.front().info.subject;
+    in.features_high = result.subjects.front().features_high;
+    in.features_low = result.subjects.front().features_low;
+  }
+  const study::Analysis analysis = study::analyse(in.trials);
+  if (!a.out.empty()) study::write_report(a.out, in, analysis);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (a.json) {
+    std::cout << study::summary_json(analysis, wall).dump() << "\n";
+    return 0;
+  }
+  std::printf("%-26s %10s %10s %10s   ANOVA\n", "metric (mean over subjects)", "proposed", "dav", "dv");
+  for (const auto& m : analysis.metrics) {
+    std::printf("%-26s %10.3f %10.3f %10.3f", m.key.c_str(), m.mean[0], m.mean[1], m.mean[2]);
+    if (m.anova) std::printf("   F=%.2f p=%.4g%s", m.anova->F, m.anova->p_reported(), m.anova->gg_applied ? " (GG)" : "");
+    std::printf("\n");
+  }
+  std::printf("subjects %d, trials %d, simulated %.0f min, wall %.1f s%s\n", a.subjects, analysis.n_trials,
+              result.experiment_time_s() / 60.0, wall, a.out.empty() ? "" : (", report in " + a.out + "/report.md").c_str());
+  return 0;
+}
+
+}  // namespace
+
+Runner add_experiment_command(CLI::App& app) {
+  auto args = std::make_shared<ExperimentArgs>();
+  CLI::App* cmd = app.add_subcommand("experiment", "Run the paper's experiment on the virtual cohort and analyse it");
+  cmd->add_option("--subjects", args->subjects, "Virtual subjects 1..N")->capture_default_str();
+  cmd->add_option("--seed", args->seed, "Seed of orders, targets and EEG noise")->capture_default_str();
+  cmd->add_option("--out", args->out, "Directory for report.md, CSVs and figures (none: print only)");
+  cmd->add_option("--jobs", args->jobs, "Worker threads (results do not depend on it)")->capture_default_str();
+  cmd->add_option("--window", args->window_s, "Decoder window d, seconds (0.5-4)")->capture_default_str();
+  cmd->add_option("--from-trials", args->from_trials,
+                  "Analyse this trials.csv (any source, e.g. recorded sessions) instead of simulating; prints the JSON summary");
+  cmd->add_flag("--json", args->json, "Print the summary as one JSON object");
+  cmd->add_flag("--quiet", args->quiet, "No progress bar");
+  return [args] { return run(*args); };
+}
+
+}  // namespace reach::app

@@ -1,0 +1,54 @@
+#pragma once
+// A small SVG writer for the report's figures: a canvas of primitives and axes that map data to
+// pixels. Numbers are printed with fixed precision so the same data give the same bytes.
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace reach::study::svg {
+
+std::string fmt(double v, int decimals = 2);   // fixed notation, "-0" printed as "0"
+std::string escape(const std::string& text);   // & < > "
+
+class Canvas {
+public:
+  Canvas(double width, double height);
+  void line(double x1, double y1, double x2, double y2, const std::string& stroke, double width = 1,
+            const std::string& dash = "");
+  void polyline(const std::vector<double>& xs, const std::vector<double>& ys, const std::string& stroke,
+                double width = 1.5, const std::string& dash = "");
+  void rect(double x, double y, double w, double h, const std::string& fill, const std::string& stroke = "none");
+  void circle(double cx, double cy, double r, const std::string& fill, const std::string& stroke = "none",
+              double opacity = 1);
+  // anchor: "start" | "middle" | "end"; rotate: degrees about (x, y)
+  void text(double x, double y, const std::string& s, double size = 12, const std::string& anchor = "middle",
+            double rotate = 0, const std::string& fill = "#000");
+  std::string str() const;  // the whole document
+  double width() const { return w_; }
+  double height() const { return h_; }
+
+private:
+  double w_, h_;
+  std::ostringstream body_;
+};
+
+// A plotting area at (left, top, width, height) px of a canvas over the data box
+// [x_min, x_max] × [y_min, y_max], y upwards unless y_down.
+struct Axes {
+  double left = 0, top = 0, width = 100, height = 100;
+  double x_min = 0, x_max = 1, y_min = 0, y_max = 1;
+  bool y_down = false;
+  double px(double x) const;
+  double py(double y) const;
+  // Frame, ticks (about n per axis, "nice" steps), tick labels, axis labels and a title.
+  void draw(Canvas& c, const std::string& x_label, const std::string& y_label, const std::string& title,
+            int n_ticks = 5, bool x_ticks = true) const;
+};
+
+// A "nice" upper bound (1, 2, 2.5, 5 × 10^k) ≥ v; 1 for v ≤ 0.
+double nice_ceiling(double v);
+
+// Colours of the three methods (proposed, dav, dv).
+const std::string& method_colour(int method_index);
+
+}  // namespace reach::study::svg

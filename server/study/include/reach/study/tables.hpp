@@ -1,0 +1,69 @@
+#pragma once
+// The study's data as flat tables: one row per trial (the input of the analysis), one per 0.5 s
+// step (figures), one per subject (calibration). Any source can fill them: the simulated study,
+// a database of real sessions, a CSV written earlier. CSV numbers are printed with 17
+// significant digits, so a table read back is bit-identical to the one written.
+#include <cstdint>
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "reach/task/session.hpp"
+
+namespace reach::study {
+
+struct TrialRow {
+  std::string subject;                 // any label ("S01", a database id)
+  std::string method;                  // "proposed" | "dav" | "dv"
+  std::string task;                    // "single" | "multi"
+  int order = 0;                       // position of this method in the subject's order (0..2)
+  int trial_index = 0, attempt = 0;
+  std::string status;                  // "hit" | "failed" | "aborted"
+  std::optional<double> reaching_time_s;
+  double final_distance_px = 0, last4_distance_px = 0;
+  std::optional<bool> deceleration_success;
+  int failures = 0;                    // failed attempts at this target before this one
+  int targets_hit = 0, n_steps = 0;
+  double tracking_error_mean_mm = 0, tracking_error_final_mm = 0;
+  double tracking_error_mean_norm = 0, tracking_error_final_norm = 0;
+};
+
+TrialRow trial_row(const std::string& subject, int order, const task::TrialInfo& info, const task::TrialMetrics& m);
+
+struct StepRow {
+  std::string subject, method, task;
+  int trial_index = 0, attempt = 0, k = 0;
+  double t_s = 0;                      // trial time at the end of the step
+  int cls = -1;
+  double d = 0, speed_px_s = 0, vx_px_s = 0, vy_px_s = 0;
+  double cursor_x_px = 0, cursor_y_px = 0, target_x_px = 0, target_y_px = 0;
+  double tcp_x_mm = 0, tcp_y_mm = 0, projected_x_mm = 0, projected_y_mm = 0;
+  double tracking_error_mm = 0;
+};
+
+// decode_latency_s (wall time) is left out on purpose: the tables are reproducible.
+StepRow step_row(const std::string& subject, const std::string& method, const std::string& task,
+                 const task::StepRecord& s);
+
+struct SubjectRow {
+  std::string subject;
+  std::uint64_t subject_seed = 0;      // the virtual subject (0 for a real person)
+  std::string method_order;            // "dav,proposed,dv"
+  double cca_accuracy = 0, brightness_accuracy = 0;  // [0, 1]
+  int n_components = 0;
+  double sigma = 0, d_m = 0, v_cons_px_s = 0;
+  int n_high = 0, n_low = 0;           // feature windows (Fig. 5a)
+};
+
+void write_trials_csv(std::ostream& out, const std::vector<TrialRow>& rows);
+void write_steps_csv(std::ostream& out, const std::vector<StepRow>& rows);
+void write_subjects_csv(std::ostream& out, const std::vector<SubjectRow>& rows);
+// Reads what write_trials_csv wrote (header required; columns by name, extra columns ignored).
+// Throws DataError("trials_csv", ...) naming the line of a bad row.
+std::vector<TrialRow> read_trials_csv(std::istream& in);
+
+// 17 significant digits ("%.17g"), "" for nullopt: the CSV cells.
+std::string number(double v);
+
+}  // namespace reach::study

@@ -1,0 +1,21 @@
+# The study (server/study): statistics against scipy/statsmodels golden values, the analysis of
+# a hand-made trial table, reproducibility of the simulated study, and the paper's orderings on
+# a small virtual cohort (slow).
+reach_test(test_study
+  SOURCES unit/test_study_stats.cpp unit/test_study_analysis.cpp
+  LIBS reach_study nlohmann_json::nlohmann_json
+  LABELS unit)
+reach_test(test_study_determinism
+  SOURCES integration/test_study_determinism.cpp
+  LIBS reach_study
+  LABELS integration)
+# The paper's orderings on a 4-subject virtual cohort: built here, run by `make paper-check`
+# (outside `make test`: three of its four checks fail on today's virtual subjects; README).
+add_executable(test_study_cohort integration/test_study_cohort.cpp)
+target_link_libraries(test_study_cohort PRIVATE reach_study GTest::gtest GTest::gtest_main)
+target_include_directories(test_study_cohort PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+# `reach experiment` (needs add_experiment_command registered in server/app).
+add_test(NAME cli.experiment_json_and_report
+  COMMAND ${CMAKE_COMMAND} -DREACH=$<TARGET_FILE:reach> -DWORK=${CMAKE_CURRENT_BINARY_DIR}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_experiment.cmake)
+set_tests_properties(cli.experiment_json_and_report PROPERTIES LABELS "integration" TIMEOUT 600)
