@@ -11,7 +11,8 @@ info:
     - Auth: `Authorization: Bearer <token>` on every route but `GET /api/v1/health`.
       No or an unparsable header → 401 `auth.missing_token`; unknown or revoked token → 401
       `auth.invalid_token`; a role not in the operation's `x-roles` → 403 `auth.forbidden`.
-      Auth is checked before the body is read, and before ids are looked up (no 404 without a token).
+      Auth is checked before the body is parsed and before ids are looked up (no 404 without a
+      token); only a body over the size limit is refused (413) before auth.
     - Request bodies: `Content-Type: application/json` (else 415 `http.unsupported_media_type`),
       at most 1 MiB (else 413 `http.body_too_large`; recording uploads have their own limit).
       Unknown fields are rejected (400 `request.unknown_field`); `field` in the error names the
@@ -22,8 +23,8 @@ info:
       returns items with id > after, `?limit=` 1..500 (default 50).
     - Every 4xx/5xx body is `schemas/error.json`; codes are in proto/errors.md.
     - Unknown route → 404 `http.not_found`; a known route with another method → 405
-      `http.method_not_allowed` (with an `Allow` header). Too many requests (per token, or per
-      address for failed auth) → 429 `auth.rate_limited` with `Retry-After`.
+      `http.method_not_allowed` (with an `Allow` header). Too many failed authentications from one
+      address in a minute → 429 `auth.rate_limited` with `Retry-After` (a valid token still passes).
     - WebSockets (`/ws/...`, outside `/api/v1`) are described here as their HTTP upgrade; the
       messages are proto/ws/*.schema.json.
 
@@ -129,7 +130,7 @@ paths:
     delete:
       operationId: revokeToken
       tags: [tokens]
-      summary: Revoke a token (it stops working at once; open WebSockets using it are closed with 4001).
+      summary: Revoke a token (it stops working at once for new requests and upgrades; open WebSockets stay open until they close).
       security: [{bearer: []}]
       x-roles: [admin]
       responses:
@@ -775,7 +776,7 @@ paths:
       summary: Prometheus metrics (outside /api/v1).
       description: |
         Text exposition format 0.0.4. Needs an admin or supervisor token, unless the server runs
-        with `--metrics-open` (then no token is needed; a given token is still checked).
+        with `--metrics-public true` (then no token is needed and none is checked).
         At least: reach_sessions{state}, reach_decode_latency_seconds (histogram),
         reach_ws_clients, reach_ws_dropped_frames_total, reach_db_write_latency_seconds (histogram),
         reach_http_requests_total{route,status}.
