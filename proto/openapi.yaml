@@ -831,7 +831,7 @@ paths:
       operationId: watchCalibration
       tags: [websocket]
       summary: WebSocket of a calibration run (hello, calibration, alert, error, pong).
-      description: Same upgrade and auth as /ws/sessions/{session_id}; clients may send only ping (and frames from the stimulus page).
+      description: Same upgrade and auth as /ws/sessions/{session_id}; clients may send only ping.
       security: [{bearer: []}, {query_token: []}]
       x-roles: [admin, operator, supervisor]
       parameters:
@@ -842,6 +842,30 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '429': {$ref: '#/components/responses/RateLimited'}
+
+  /ws/eeg:
+    servers:
+      - url: /
+    get:
+      operationId: streamEeg
+      tags: [websocket]
+      summary: The live EEG input (proto/eeg-stream.md) that sessions and calibrations with source kind stream use.
+      description: |
+        Same upgrade and auth as the other WebSockets. The bridge sends the `eeg.hello` text
+        message (answered `{"type": "eeg.ready", "srate_hz", "n_channels"}`), then binary frames;
+        a bad message is answered `{"type": "error", "code": "stream.*", ...}` with the connection
+        kept. One bridge at a time: a second one gets an `error` with `stream.busy` and is closed
+        (1008). A bridge that reconnects must repeat the same hello.
+      security: [{bearer: []}, {query_token: []}]
+      x-roles: [admin, operator]
+      parameters:
+        - {$ref: '#/components/parameters/TokenQuery'}
+      responses:
+        '101': {description: Switching protocols; the bridge sends eeg.hello, then frames.}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
         '429': {$ref: '#/components/responses/RateLimited'}
 
 components:

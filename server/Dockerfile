@@ -8,9 +8,12 @@ RUN make build BUILD=/build
 
 FROM debian:12-slim
 RUN apt-get update && apt-get install -y --no-install-recommends \
-      libmatio11 libbiosig3 libsqlite3-0 libbullet3.24 liburdfdom-model3.0 ca-certificates \
+      libmatio11 libbiosig3 libsqlite3-0 libbullet3.24 liburdfdom-model3.0 libssl3 ca-certificates \
     && rm -rf /var/lib/apt/lists/*
 COPY --from=build /build/bin/reach /usr/local/bin/reach
+# The arm's URDF and the web client, where the binary looks for them (<prefix>/share/reach).
+COPY --from=build /src/sim/urdf/ur5.urdf /usr/local/share/reach/urdf/ur5.urdf
+COPY --from=build /build/web /usr/local/share/reach/web
 RUN useradd --system --home /var/lib/reach reach && mkdir -p /var/lib/reach && chown reach /var/lib/reach
 USER reach
 WORKDIR /var/lib/reach

@@ -12,6 +12,7 @@ add_library(reach_service
   src/calibrations.cpp
   src/service.cpp
   src/scheduling.cpp
+  src/stream_input.cpp
 )
 target_include_directories(reach_service PUBLIC include)
 target_compile_definitions(reach_service PRIVATE

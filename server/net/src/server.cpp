@@ -246,13 +246,16 @@ private:
       return;
     }
     {
+      std::lock_guard lk(q_mu_);
+      open_ = true;
+    }
+    // The greeting goes out before anything published on the channel (hello comes first).
+    for (auto& g : accept_.greeting) send(std::move(g), Priority::reliable);
+    accept_.greeting.clear();
+    {
       std::lock_guard lk(core_->reg_mu);
       core_->ws_sessions[id_] = weak_from_this();
       core_->channels[accept_.channel][id_] = weak_from_this();
-    }
-    {
-      std::lock_guard lk(q_mu_);
-      open_ = true;
     }
     // A close asked for during the handshake (stop(), close()) happens now.
     if (core_->stopping && !pending_close_)
@@ -290,18 +293,20 @@ private:
       end();
       return;
     }
-    if (!ws_.got_text()) {
+    const bool binary = !ws_.got_text();
+    if (binary && !entry_->route.on_binary) {
       buffer_.consume(buffer_.size());
       start_close(websocket::close_code::unknown_data, "text frames only");
       return;
     }
     std::string text = beast::buffers_to_string(buffer_.data());
     buffer_.consume(buffer_.size());
-    if (entry_->route.on_message && !closing_) {
+    if ((binary || entry_->route.on_message) && !closing_) {
       ++inflight_;
-      asio::post(work_, [self = shared_from_this(), text = std::move(text)] {
+      asio::post(work_, [self = shared_from_this(), text = std::move(text), binary] {
         try {
-          self->entry_->route.on_message(self, text);
+          if (binary) self->entry_->route.on_binary(self, text);
+          else self->entry_->route.on_message(self, text);
         } catch (const std::exception& e) {
           std::cerr << "reach.net: on_message failed: " << e.what() << "\n";
         }

@@ -9,6 +9,7 @@
 #include "reach/service/api_util.hpp"
 #include "reach/service/auth.hpp"
 #include "reach/service/scheduling.hpp"
+#include "reach/service/stream_input.hpp"
 #include "reach/service/views.hpp"
 
 namespace reach::service {
@@ -23,6 +24,7 @@ struct CalibrationManager::Job {
   std::optional<std::int64_t> recording_id;
   double window_s = 1.0;
   bool fast = false;
+  std::unique_ptr<eeg::Source> stream;  // kind stream: the leased live input
   std::atomic<bool> cancel{false};
   std::atomic<bool> done{false};
   std::mutex mutex;
@@ -86,8 +88,13 @@ json CalibrationManager::create(std::int64_t subject_id, const json& body) {
   if (job->source_kind == "recording") job->recording_id = sb.integer("recording_id", 1, INT64_MAX);
   sb.finish();
   b.finish();
-  if (job->source_kind == "stream")
-    throw ApiError(422, "request.impossible", "no EEG stream input is served yet: use a virtual, gaze or recording source", "source.kind");
+  if (job->source_kind == "stream" && pace == "fast")
+    throw ApiError(422, "request.impossible", "a live EEG stream runs in real time: use pace realtime", "pace");
+  if (job->source_kind == "stream") {
+    std::string why;
+    job->stream = ctx_.stream->lease(&why);
+    if (!job->stream) throw ApiError(409, "stream.busy", why, "source.kind");
+  }
   if (job->recording_id) {
     const auto rec = ctx_.store->recording(*job->recording_id);
     if (!rec || rec->subject_id != subject_id)
@@ -128,7 +135,7 @@ json CalibrationManager::create(std::int64_t subject_id, const json& body) {
   return {{"id", rec.id}, {"status", "running"}, {"ws", "/ws/calibrations/" + std::to_string(rec.id)}};
 }
 
-void CalibrationManager::on_open(std::int64_t id, const std::shared_ptr<net::WsConnection>& c) {
+std::vector<std::string> CalibrationManager::greeting(std::int64_t id, const std::string& role) {
   std::shared_ptr<Job> job;
   {
     std::lock_guard lock(mutex_);
@@ -140,17 +147,18 @@ void CalibrationManager::on_open(std::int64_t id, const std::shared_ptr<net::WsC
     last = job->last_progress;
   }
   const auto rec = ctx_.store->calibration(id);
-  json hello = base_hello(c->role(), rec ? rec->request.value("pace", "realtime") : "realtime");
+  json hello = base_hello(role, rec ? rec->request.value("pace", "realtime") : "realtime");
   hello["calibration_id"] = id;
   hello["status"] = rec ? rec->status : "failed";
-  c->send(hello.dump(), net::Priority::reliable);
+  std::vector<std::string> out{hello.dump()};
   if (last.is_null() && rec && rec->progress.contains("phase")) {
     last = rec->progress;
     last["type"] = "calibration";
     last["calibration_id"] = id;
     last["status"] = rec->status;
   }
-  if (!last.is_null()) c->send(last.dump(), net::Priority::reliable);
+  if (!last.is_null()) out.push_back(last.dump());
+  return out;
 }
 
 void CalibrationManager::run(const std::shared_ptr<Job>& job) {
@@ -192,11 +200,16 @@ void CalibrationManager::run(const std::shared_ptr<Job>& job) {
       calib::ProtocolParams protocol;
       const auto schedule = calib::calibration_schedule(protocol);
       std::shared_ptr<eeg::Clock> clock;
-      if (job->fast) clock = std::make_shared<eeg::SimulatedClock>();
-      else clock = std::make_shared<eeg::SteadyClock>();
-      eeg::VirtualSubject subject(eeg::VirtualSubjectConfig::for_subject(job->subject_seed),
-                                  std::make_shared<eeg::ScriptedGaze>(calib::gaze_schedule(schedule)), *clock);
-      CancellableSource source(subject, job->cancel);
+      std::unique_ptr<eeg::VirtualSubject> subject;
+      if (job->stream) {
+        clock = ctx_.stream->clock();  // a person looks at the cues of the stimulus page
+      } else {
+        if (job->fast) clock = std::make_shared<eeg::SimulatedClock>();
+        else clock = std::make_shared<eeg::SteadyClock>();
+        subject = std::make_unique<eeg::VirtualSubject>(eeg::VirtualSubjectConfig::for_subject(job->subject_seed),
+                                                        std::make_shared<eeg::ScriptedGaze>(calib::gaze_schedule(schedule)), *clock);
+      }
+      CancellableSource source(job->stream ? *job->stream : static_cast<eeg::Source&>(*subject), job->cancel);
       const int n_total = protocol.n_blocks * protocol.n_stimuli;
       auto progress = [&](const calib::ProgressEvent& e) {
         const int done = e.phase == calib::Phase::done ? n_total : e.block * e.n_trials_per_block + e.trial;
@@ -270,6 +283,7 @@ void CalibrationManager::run(const std::shared_ptr<Job>& job) {
     publish(final_message("failed", {{"error", error}}));
     ctx_.log->warning("calibration.failed", {{"calibration_id", job->id}, {"error", error}});
   }
+  job->stream.reset();  // give the live stream back
   job->done = true;
 }
 

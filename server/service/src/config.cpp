@@ -246,8 +246,9 @@ ServeConfig load_config(const std::vector<std::string>& args, const std::map<std
     if (name.rfind("REACH_", 0) != 0) continue;
     std::string key;
     for (char ch : name.substr(6)) key += static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    // Variables the other commands or the build use are not serve keys.
-    if (key == "data_dir" || key == "config") continue;
+    // Variables other parts read are not serve keys: the data set folder (tests, eval), the
+    // arm's URDF (sim), the load benchmark's knobs.
+    if (key == "data_dir" || key == "sim_urdf" || key.rfind("load_", 0) == 0) continue;
     if (!is_key(key)) throw InvalidArgument(name, "an unknown variable", "one of the REACH_* variables `reach serve --help` lists");
     set_key(c, key, value, name);
   }

@@ -19,6 +19,7 @@
 #include "reach/service/calibrations.hpp"
 #include "reach/service/context.hpp"
 #include "reach/service/sessions.hpp"
+#include "reach/service/stream_input.hpp"
 #include "reach/service/views.hpp"
 
 #ifndef REACH_VERSION
@@ -34,8 +35,15 @@ using nlohmann::json;
 namespace fs = std::filesystem;
 
 std::string default_web_root() {
+  // The build's web client, else an installed one (<prefix>/share/reach/web beside bin/reach).
   const std::string dist = REACH_WEB_DIST;
-  if (!dist.empty() && fs::exists(fs::path(dist) / "index.html")) return dist;
+  std::error_code ec;
+  if (!dist.empty() && fs::exists(fs::path(dist) / "index.html", ec)) return dist;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path().parent_path() / "share" / "reach" / "web";
+    if (fs::exists(installed / "index.html", ec)) return installed.string();
+  }
   return "";
 }
 
@@ -80,6 +88,7 @@ struct Service::Impl {
   std::unique_ptr<FailureLimiter> limiter;
   Metrics metrics;
   std::unique_ptr<net::Server> server;
+  StreamHub stream;
   ServiceContext ctx;
   std::unique_ptr<SessionManager> sessions;
   std::unique_ptr<CalibrationManager> calibrations;
@@ -550,6 +559,7 @@ void Service::Impl::add_websockets() {
       a.channel = kind + "/" + std::to_string(id);
       a.role = p->role;
       if (offered_v1) a.subprotocol = "reach.v1";
+      a.greeting = kind == "session" ? sessions->greeting(id, p->role) : calibrations->greeting(id, p->role);
     } catch (const ApiError& e) {
       a.refusal = net::error_response(e.status(), e.code(), e.what(), e.field());
     }
@@ -569,7 +579,6 @@ void Service::Impl::add_websockets() {
 
   net::WsRoute cal;
   cal.on_upgrade = [upgrade](const net::Request& r) { return upgrade(r, "calibration"); };
-  cal.on_open = [this, channel_id](const std::shared_ptr<net::WsConnection>& c) { calibrations->on_open(channel_id(c), c); };
   cal.on_message = [](const std::shared_ptr<net::WsConnection>& c, const std::string& text) {
     json reply = {{"type", "pong"}};
     try {
@@ -582,7 +591,73 @@ void Service::Impl::add_websockets() {
     c->send(reply.dump(), net::Priority::reliable);
   };
   server->websocket("/ws/calibrations/{id}", cal);
+
+  // The live EEG input (proto/eeg-stream.md): admin or operator, one bridge at a time.
+  net::WsRoute eeg;
+  eeg.on_upgrade = [this](const net::Request& r) {
+    net::WsAccept a;
+    std::string token;
+    bool offered_v1 = false;
+    if (auto it = r.query.find("token"); it != r.query.end()) token = it->second;
+    if (auto proto = r.header("sec-websocket-protocol")) {
+      std::stringstream ss(*proto);
+      for (std::string item; std::getline(ss, item, ',');) {
+        const auto b = item.find_first_not_of(' ');
+        item = b == std::string::npos ? "" : item.substr(b);
+        while (!item.empty() && item.back() == ' ') item.pop_back();
+        if (item == "reach.v1") offered_v1 = true;
+        else if (item.rfind("bearer.", 0) == 0) token = item.substr(7);
+      }
+    }
+    const auto p = token.empty() ? std::nullopt : auth->verify(token);
+    if (!p) {
+      a.refusal = net::error_response(401, token.empty() ? "auth.missing_token" : "auth.invalid_token",
+                                      "the EEG stream needs an operator's token");
+      return a;
+    }
+    if (!p->can_write()) {
+      a.refusal = net::error_response(403, "auth.forbidden", "role " + p->role + " may not stream EEG");
+      return a;
+    }
+    a.accept = true;
+    a.channel = "eeg";
+    a.role = p->role;
+    if (offered_v1) a.subprotocol = "reach.v1";
+    return a;
+  };
+  eeg.on_open = [this](const std::shared_ptr<net::WsConnection>& c) {
+    if (!stream.connect(c->id())) {
+      c->send(json({{"type", "error"}, {"code", "stream.busy"}, {"message", "another bridge is streaming"}, {"field", nullptr}}).dump(),
+              net::Priority::reliable);
+      c->close(1008, "another bridge is streaming");
+      return;
+    }
+    log.info("eeg.bridge_connected", {{"connection", c->id()}});
+  };
+  auto answer = [](const std::shared_ptr<net::WsConnection>& c, const eeg::stream::Status& st) {
+    if (!st.ok())
+      c->send(json({{"type", "error"}, {"code", st.code}, {"message", st.message}, {"field", nullptr}}).dump(),
+              net::Priority::reliable);
+  };
+  eeg.on_message = [this, answer](const std::shared_ptr<net::WsConnection>& c, const std::string& text) {
+    const auto st = stream.on_text(c->id(), text);
+    answer(c, st);
+    if (st.ok()) {
+      const auto info = stream.info();
+      c->send(json({{"type", "eeg.ready"}, {"srate_hz", info.srate_hz}, {"n_channels", info.channel_names.size()}}).dump(),
+              net::Priority::reliable);
+    }
+  };
+  eeg.on_binary = [this, answer](const std::shared_ptr<net::WsConnection>& c, const std::string& bytes) {
+    answer(c, stream.on_binary(c->id(), bytes));
+  };
+  eeg.on_close = [this](const std::shared_ptr<net::WsConnection>& c) {
+    stream.disconnect(c->id());
+    log.info("eeg.bridge_disconnected", {{"connection", c->id()}});
+  };
+  server->websocket("/ws/eeg", eeg);
 }
+
 
 Service::Service(ServeConfig config, Logger& log) : impl_(std::make_unique<Impl>(std::move(config), log)) {}
 Service::~Service() { shutdown(); }
@@ -633,6 +708,7 @@ void Service::start() {
   m.ctx.server = m.server.get();
   m.ctx.metrics = &m.metrics;
   m.ctx.log = &m.log;
+  m.ctx.stream = &m.stream;
   m.ctx.decode_latency = &m.metrics.histogram("reach_decode_step_seconds", "Wall time of one decision step (decode + velocity law)", log_buckets(1e-5, 1.0, 20));
   m.ctx.realtime_decode_latency = &m.metrics.histogram("reach_realtime_decode_step_seconds",
                                                        "Wall time of one decision step of a realtime session", log_buckets(1e-5, 1.0, 20));

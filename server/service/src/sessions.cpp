@@ -11,6 +11,7 @@
 #include "reach/service/api_util.hpp"
 #include "reach/service/fair_gate.hpp"
 #include "reach/service/scheduling.hpp"
+#include "reach/service/stream_input.hpp"
 #include "reach/service/views.hpp"
 #include "reach/sim/robot_factory.hpp"
 #include "reach/task/session.hpp"
@@ -421,8 +422,8 @@ json SessionManager::create(const json& body) {
   if (model_id && (!model || model->subject_id != subject_id))
     throw ApiError(404, "model.not_found", "subject " + std::to_string(subject_id) + " has no model " + std::to_string(*model_id), "model_id");
   if (!model) throw ApiError(422, "model.none", "subject " + std::to_string(subject_id) + " has no calibrated model; calibrate first", "model_id");
-  if (source_kind == "stream")
-    throw ApiError(422, "request.impossible", "no EEG stream input is served yet: use a virtual, gaze or recording source", "source.kind");
+  if (source_kind == "stream" && pace == "fast")
+    throw ApiError(422, "request.impossible", "a live EEG stream runs in real time: use pace realtime", "pace");
   if (robot == "ur" && ctx_.config.ur_host.empty())
     throw ApiError(422, "request.impossible", "robot \"ur\" needs the server's ur_host setting", "robot");
   if (robot == "ur") {
@@ -483,7 +484,8 @@ json SessionManager::create(const json& body) {
   } else {
     cfg.loop_thread_setup = [] { apply_thread_role(ThreadRole::realtime_loop); };
   }
-  if (fast) parts.clock = std::make_shared<eeg::SimulatedClock>();
+  if (source_kind == "stream") parts.clock = ctx_.stream->clock();  // the clock that stamps the frames
+  else if (fast) parts.clock = std::make_shared<eeg::SimulatedClock>();
   else parts.clock = std::make_shared<eeg::SteadyClock>();
   std::shared_ptr<eeg::ExternalGaze> external;
   if (source_kind == "virtual") {
@@ -494,6 +496,10 @@ json SessionManager::create(const json& body) {
     external = std::make_shared<eeg::ExternalGaze>();
     parts.source = std::make_unique<eeg::VirtualSubject>(
         eeg::VirtualSubjectConfig::for_subject(static_cast<std::uint64_t>(*subject_seed)), external, *parts.clock);
+  } else if (source_kind == "stream") {
+    std::string why;
+    parts.source = ctx_.stream->lease(&why);
+    if (!parts.source) throw ApiError(409, "stream.busy", why, "source.kind");
   } else {
     parts.source = recording_source(ctx_, *recording_id, *parts.clock);
   }
@@ -598,12 +604,13 @@ json SessionManager::control(std::int64_t id, const std::string& action) {
   return get(id);
 }
 
-void SessionManager::on_open(std::int64_t id, const std::shared_ptr<net::WsConnection>& c) {
+std::vector<std::string> SessionManager::greeting(std::int64_t id, const std::string& role) {
+  std::vector<std::string> out;
   auto live = find(id);
   const auto rec = ctx_.store->session(id);
   if (!live) {
     // A session that no longer runs: its hello and final state, then nothing more.
-    json h = base_hello(c->role(), "realtime");
+    json h = base_hello(role, "realtime");
     h["session_id"] = id;
     if (rec) {
       h["method"] = rec->config.value("method", "proposed");
@@ -616,14 +623,18 @@ void SessionManager::on_open(std::int64_t id, const std::shared_ptr<net::WsConne
     h["target_radius_px"] = tp.target_radius_px;
     h["step_s"] = tp.step_s;
     h["state_rate_hz"] = task::SessionConfig{}.state_rate_hz;
-    c->send(h.dump(), net::Priority::reliable);
-    c->send(json({{"type", "session"}, {"state", rec ? rec->state : "aborted"}, {"reason", "the session is not running"}}).dump(),
-            net::Priority::reliable);
-    return;
+    out.push_back(h.dump());
+    out.push_back(json({{"type", "session"}, {"state", rec ? rec->state : "aborted"}, {"reason", "the session is not running"}}).dump());
+    return out;
   }
-  c->send(live->hello(c->role()).dump(), net::Priority::reliable);
-  c->send(json({{"type", "session"}, {"state", session_state_text(live->runner().state())}, {"reason", "connected"}}).dump(),
-          net::Priority::reliable);
+  out.push_back(live->hello(role).dump());
+  out.push_back(json({{"type", "session"}, {"state", session_state_text(live->runner().state())}, {"reason", "connected"}}).dump());
+  return out;
+}
+
+void SessionManager::on_open(std::int64_t id, const std::shared_ptr<net::WsConnection>& c) {
+  auto live = find(id);
+  if (!live) return;
   if (auto s = live->latest_state()) c->send(*s, net::Priority::droppable);
   if (auto a = live->latest_arm()) c->send(*a, net::Priority::droppable);
   if (c->role() != "supervisor") {

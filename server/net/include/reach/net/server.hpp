@@ -81,12 +81,18 @@ struct WsAccept {
   std::string channel;         // e.g. "session/12"
   std::string role;            // e.g. "operator"
   std::string subprotocol;     // echoed back when the client offered one (token-as-subprotocol)
+  // Sent (reliable, in order) before the connection joins its channel, so nothing published
+  // on the channel can overtake them (e.g. the hello).
+  std::vector<std::string> greeting;
 };
 
 struct WsRoute {
   std::function<WsAccept(const Request&)> on_upgrade;  // runs on a worker thread
   std::function<void(const std::shared_ptr<WsConnection>&)> on_open;
   std::function<void(const std::shared_ptr<WsConnection>&, const std::string& text)> on_message;
+  // Binary frames (e.g. the EEG stream); without it a binary frame closes the connection (1003).
+  // Runs like on_message: on a worker, in order with the connection's text messages.
+  std::function<void(const std::shared_ptr<WsConnection>&, const std::string& bytes)> on_binary;
   std::function<void(const std::shared_ptr<WsConnection>&)> on_close;
 };
 

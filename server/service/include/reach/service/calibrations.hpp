@@ -9,6 +9,7 @@
 #include <memory>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -24,7 +25,8 @@ public:
   nlohmann::json create(std::int64_t subject_id, const nlohmann::json& body);  // → 202 body
   int running();
   bool subject_running(std::int64_t subject_id);
-  void on_open(std::int64_t id, const std::shared_ptr<net::WsConnection>& c);
+  // hello and the last progress, sent before the connection joins the channel.
+  std::vector<std::string> greeting(std::int64_t id, const std::string& role);
   void shutdown();  // cancels the running jobs (they end failed: server.shutdown) and joins
 
 private:

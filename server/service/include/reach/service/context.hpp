@@ -12,6 +12,8 @@
 
 namespace reach::service {
 
+class StreamHub;
+
 struct ServiceContext {
   ServeConfig config;
   std::filesystem::path var_dir;
@@ -20,6 +22,7 @@ struct ServiceContext {
   net::Server* server = nullptr;
   Metrics* metrics = nullptr;
   Logger* log = nullptr;
+  StreamHub* stream = nullptr;  // the live EEG input (/ws/eeg)
   // Hot-path metrics, registered once at start.
   Histogram* decode_latency = nullptr;   // seconds per decision step, every session
   Histogram* realtime_decode_latency = nullptr;  // the same, realtime sessions only

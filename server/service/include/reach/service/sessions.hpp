@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -35,6 +36,8 @@ public:
 
   // WebSocket side of /ws/sessions/{id}.
   bool exists(std::int64_t id);
+  // hello and the session's state, sent before the connection joins the channel.
+  std::vector<std::string> greeting(std::int64_t id, const std::string& role);
   void on_open(std::int64_t id, const std::shared_ptr<net::WsConnection>& c);
   void on_message(std::int64_t id, const std::shared_ptr<net::WsConnection>& c, const std::string& text);
   void on_close(std::int64_t id, const std::shared_ptr<net::WsConnection>& c);
