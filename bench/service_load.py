@@ -123,8 +123,9 @@ def main(reach):
         print("service_load_realtime_step_jitter_max_bucket: %.2f ms" % (jmax * 1e3))
         print("service_load_state_delivery_p50: %.2f ms" % q(0.5))
         print("service_load_state_delivery_p99: %.2f ms" % q(0.99))
-        print("service_load_state_frames_per_viewer_min: %d (%.0f s watched)" % (min(got), WATCH_S))
-        print("service_load_state_frames_per_viewer_mean: %.0f" % statistics.mean(got))
+        if got:
+            print("service_load_state_frames_per_viewer_min: %d (%.0f s watched)" % (min(got), WATCH_S))
+            print("service_load_state_frames_per_viewer_mean: %.0f" % statistics.mean(got))
         print("service_load_ws_frames_dropped: %s" % (dropped[0].split()[1] if dropped else "?"))
         if os.environ.get("REACH_LOAD_DEBUG"):
             prev = 0
