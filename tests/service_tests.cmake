@@ -12,3 +12,7 @@ foreach(t e2e_study auth_and_bad_input crash_safety websocket eeg_stream)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/service/test_${t}.py $<TARGET_FILE:reach>)
   set_tests_properties(service.${t} PROPERTIES LABELS "integration" TIMEOUT 600)
 endforeach()
+# Uploads a real GDF of the shared data set (fails with instructions when it is missing).
+add_test(NAME service.recordings_models
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/service/test_recordings_models.py $<TARGET_FILE:reach>)
+set_tests_properties(service.recordings_models PROPERTIES LABELS "integration;needs_data" TIMEOUT 600)
