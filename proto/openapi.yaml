@@ -745,6 +745,82 @@ paths:
         '404': {$ref: '#/components/responses/NotFound'}
         '429': {$ref: '#/components/responses/RateLimited'}
 
+  /experiments:
+    post:
+      operationId: startExperiment
+      tags: [experiments]
+      summary: Run the paper's study on a virtual cohort (issue 8) in the background.
+      description: |
+        For each virtual subject 1..N: the calibration, then the single- and multi-target tasks
+        with each method (counter-balanced order), on simulated clocks, one subject at a time at
+        background priority. Each subject's subject, sessions (config.experiment_id), trials and
+        steps are stored as they finish, so GET /trials and /results/summary show them; the
+        analysis summary (the `reach experiment --json` object) is kept on the experiment.
+        One experiment at a time: 409 `experiment.conflict`.
+      security: [{bearer: []}]
+      x-roles: [admin, operator]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: 'schemas/experiment-create-request.json'}
+      responses:
+        '202':
+          description: Accepted; runs in the background.
+          headers:
+            Location: {$ref: '#/components/headers/Location'}
+          content:
+            application/json:
+              schema: {$ref: 'schemas/experiment-accepted.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '409':
+          description: '`experiment.conflict`: an experiment is running already.'
+          content:
+            application/json:
+              schema: {$ref: 'schemas/error.json'}
+        '413': {$ref: '#/components/responses/TooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '429': {$ref: '#/components/responses/RateLimited'}
+    get:
+      operationId: listExperiments
+      tags: [experiments]
+      security: [{bearer: []}]
+      x-roles: [admin, operator, supervisor]
+      parameters:
+        - {$ref: '#/components/parameters/After'}
+        - {$ref: '#/components/parameters/Limit'}
+      responses:
+        '200':
+          description: A page of experiments.
+          content:
+            application/json:
+              schema: {$ref: 'schemas/experiment-list.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '429': {$ref: '#/components/responses/RateLimited'}
+
+  /experiments/{experiment_id}:
+    parameters:
+      - {$ref: '#/components/parameters/ExperimentId'}
+    get:
+      operationId: getExperiment
+      tags: [experiments]
+      security: [{bearer: []}]
+      x-roles: [admin, operator, supervisor]
+      responses:
+        '200':
+          description: Status, progress, and when done the summary.
+          content:
+            application/json:
+              schema: {$ref: 'schemas/experiment.json'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '429': {$ref: '#/components/responses/RateLimited'}
+
   /events:
     get:
       operationId: listEvents
@@ -844,6 +920,28 @@ paths:
         '404': {$ref: '#/components/responses/NotFound'}
         '429': {$ref: '#/components/responses/RateLimited'}
 
+  /ws/experiments/{experiment_id}:
+    servers:
+      - url: /
+    parameters:
+      - {$ref: '#/components/parameters/ExperimentId'}
+    get:
+      operationId: watchExperiment
+      tags: [websocket]
+      summary: WebSocket of an experiment (hello, experiment progress, pong).
+      description: Same upgrade and auth as /ws/sessions/{session_id}; clients may send only ping.
+      security: [{bearer: []}, {query_token: []}]
+      x-roles: [admin, operator, supervisor]
+      parameters:
+        - {$ref: '#/components/parameters/TokenQuery'}
+      responses:
+        '101': {description: Switching protocols; the first message is hello.}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '429': {$ref: '#/components/responses/RateLimited'}
+
   /ws/eeg:
     servers:
       - url: /
@@ -913,6 +1011,11 @@ components:
       schema: {$ref: 'schemas/common.json#/$defs/id'}
     CalibrationId:
       name: calibration_id
+      in: path
+      required: true
+      schema: {$ref: 'schemas/common.json#/$defs/id'}
+    ExperimentId:
+      name: experiment_id
       in: path
       required: true
       schema: {$ref: 'schemas/common.json#/$defs/id'}

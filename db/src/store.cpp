@@ -102,6 +102,20 @@ Calibration read_calibration(const Statement& s) {
   return c;
 }
 
+const char* const kExperimentCols = "id, status, request, progress, summary, error, created_utc, finished_utc";
+Experiment read_experiment(const Statement& s) {
+  Experiment e;
+  e.id = s.i64(0);
+  e.status = s.text(1);
+  e.request = s.json(2);
+  e.progress = s.json(3);
+  e.summary = s.json(4);
+  e.error = s.json(5);
+  e.created_utc = s.text(6);
+  e.finished_utc = s.opt_text(7);
+  return e;
+}
+
 const char* const kModelCols = "id, subject_id, version, active, calibration_id, model, created_utc";
 Model read_model(const Statement& s) {
   Model m;
@@ -383,6 +397,10 @@ void Store::Impl::recover() {
     "recover_calibrations")
       ->bind(1, now).bind(2, err).run();
   report.calibrations_failed = changes();
+  q("UPDATE experiments SET status = 'failed', finished_utc = ?1, error = ?2 WHERE status = 'running'",
+    "recover_experiments")
+      ->bind(1, now).bind(2, err).run();
+  report.experiments_failed = changes();
   tx.commit();
   latencies_s.clear();
 }
@@ -612,6 +630,57 @@ void Store::finish_calibration(std::int64_t id, const std::string& status, const
       ->bind(1, id).bind(2, status).bind(3, report).bind(4, model_id).bind(5, recording_id).bind(6, error)
       .bind(7, utc_now()).run();
   if (impl_->changes() == 0) throw DbError("not_found", "finish_calibration: no calibration " + std::to_string(id));
+  tx.commit();
+}
+
+// --- experiments ------------------------------------------------------------------------------
+Experiment Store::insert_experiment(const nlohmann::json& request) {
+  std::lock_guard lk(impl_->mu);
+  Impl::Tx tx(*impl_, "insert_experiment");
+  auto u = impl_->q(cat({"INSERT INTO experiments (status, request, progress, created_utc)"
+                         " VALUES ('running', ?1, '{}', ?2) RETURNING ", kExperimentCols}),
+                    "insert_experiment");
+  u->bind(1, request.is_null() ? nlohmann::json::object() : request).bind(2, utc_now());
+  u->step();
+  Experiment out = read_experiment(*u);
+  u->run();
+  tx.commit();
+  return out;
+}
+
+std::optional<Experiment> Store::experiment(std::int64_t id) {
+  std::lock_guard lk(impl_->mu);
+  return impl_->one<Experiment>(cat({"SELECT ", kExperimentCols, " FROM experiments WHERE id = ?1"}), "experiment", id,
+                                read_experiment);
+}
+
+Page<Experiment> Store::experiments(const PageRequest& page) {
+  check_page(page);
+  std::lock_guard lk(impl_->mu);
+  auto u = impl_->q(cat({"SELECT ", kExperimentCols, " FROM experiments WHERE id > ?1 ORDER BY id LIMIT ?2"}),
+                    "experiments");
+  u->bind(1, page.after_id);
+  return impl_->page<Experiment>(std::move(u), page, 2, read_experiment, &Experiment::id);
+}
+
+void Store::update_experiment_progress(std::int64_t id, const nlohmann::json& progress) {
+  std::lock_guard lk(impl_->mu);
+  Impl::Tx tx(*impl_, "update_experiment_progress");
+  impl_->q("UPDATE experiments SET progress = ?2 WHERE id = ?1", "update_experiment_progress")
+      ->bind(1, id).bind(2, progress.is_null() ? nlohmann::json::object() : progress).run();
+  if (impl_->changes() == 0) throw DbError("not_found", "update_experiment_progress: no experiment " + std::to_string(id));
+  tx.commit();
+}
+
+void Store::finish_experiment(std::int64_t id, const std::string& status, const nlohmann::json& summary,
+                              const nlohmann::json& error) {
+  require_one_of("status", status, {"done", "failed"});
+  std::lock_guard lk(impl_->mu);
+  Impl::Tx tx(*impl_, "finish_experiment");
+  impl_->q("UPDATE experiments SET status = ?2, summary = ?3, error = ?4, finished_utc = ?5 WHERE id = ?1",
+           "finish_experiment")
+      ->bind(1, id).bind(2, status).bind(3, summary).bind(4, error).bind(5, utc_now()).run();
+  if (impl_->changes() == 0) throw DbError("not_found", "finish_experiment: no experiment " + std::to_string(id));
   tx.commit();
 }
 

@@ -13,11 +13,12 @@ add_library(reach_service
   src/service.cpp
   src/scheduling.cpp
   src/stream_input.cpp
+  src/experiments.cpp
 )
 target_include_directories(reach_service PUBLIC include)
 target_compile_definitions(reach_service PRIVATE
   REACH_VERSION="${PROJECT_VERSION}"
   REACH_WEB_DIST="${CMAKE_BINARY_DIR}/web")
 target_link_libraries(reach_service
-  PUBLIC reach_db reach_net reach_task reach_calib reach_eeg reach_sim reach_core nlohmann_json::nlohmann_json
+  PUBLIC reach_db reach_net reach_task reach_study reach_calib reach_eeg reach_sim reach_core nlohmann_json::nlohmann_json
   PRIVATE OpenSSL::Crypto)

@@ -128,7 +128,7 @@ TEST_F(StoreTest, Open_EmptyFile_AppliesEveryMigration) {
   EXPECT_GE(Store::newest_migration(), 1);
   EXPECT_EQ(raw_count(file, "SELECT MAX(version) FROM schema_version"), Store::newest_migration());
   for (const char* table : {"subjects", "tokens", "recordings", "calibrations", "models", "sessions", "trials",
-                            "steps", "frame_reports", "events"})
+                            "steps", "frame_reports", "events", "experiments"})
     EXPECT_EQ(raw_count(file, std::string("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = '") +
                                   table + "'"),
               1)
@@ -181,9 +181,17 @@ TEST_F(StoreTest, Open_NewerSchemaThanProgram_IsRefusedNamingBothVersions) {
 
 TEST_F(StoreTest, Open_FailingMigration_RollsBackOnlyThatMigration) {
   TempDir mig;
-  fs::copy_file(fs::path(REACH_SOURCE_DIR) / "db/migrations/0001_init.sql", mig.path / "0001_init.sql");
-  std::ofstream(mig.path / "0002_a.sql") << "CREATE TABLE a (x INTEGER);\n";
-  std::ofstream(mig.path / "0003_b.sql") << "CREATE TABLE b (x INTEGER);\nSELEC nonsense;\n";
+  // The real migrations, then two of the test's own.
+  for (const auto& m : fs::directory_iterator(fs::path(REACH_SOURCE_DIR) / "db/migrations"))
+    fs::copy_file(m.path(), mig.path / m.path().filename());
+  const int n = Store::newest_migration();
+  auto name = [&](int v, const char* what) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%04d_%s.sql", v, what);
+    return mig.path / buf;
+  };
+  std::ofstream(name(n + 1, "a")) << "CREATE TABLE a (x INTEGER);\n";
+  std::ofstream(name(n + 2, "b")) << "CREATE TABLE b (x INTEGER);\nSELEC nonsense;\n";
   const fs::path f2 = dir.path / "custom.db";
   StoreOptions o;
   o.migrations_dir = mig.path;
@@ -192,16 +200,16 @@ TEST_F(StoreTest, Open_FailingMigration_RollsBackOnlyThatMigration) {
     FAIL() << "the bad migration was accepted";
   } catch (const DbError& e) {
     EXPECT_EQ(e.code(), "db.migration_failed");
-    EXPECT_NE(std::string(e.what()).find("0003_b.sql"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(name(n + 2, "b").filename().string()), std::string::npos) << e.what();
   }
-  EXPECT_EQ(raw_count(f2, "SELECT MAX(version) FROM schema_version"), 2);
+  EXPECT_EQ(raw_count(f2, "SELECT MAX(version) FROM schema_version"), n + 1);
   EXPECT_EQ(raw_count(f2, "SELECT COUNT(*) FROM sqlite_master WHERE name = 'a'"), 1);
   EXPECT_EQ(raw_count(f2, "SELECT COUNT(*) FROM sqlite_master WHERE name = 'b'"), 0);
   // Fixed, it applies on the next open.
-  std::ofstream(mig.path / "0003_b.sql", std::ios::trunc) << "CREATE TABLE b (x INTEGER);\n";
+  std::ofstream(name(n + 2, "b"), std::ios::trunc) << "CREATE TABLE b (x INTEGER);\n";
   auto s = Store::open(f2, o);
-  EXPECT_EQ(s->open_report().schema_version_before, 2);
-  EXPECT_EQ(s->schema_version(), 3);
+  EXPECT_EQ(s->open_report().schema_version_before, n + 1);
+  EXPECT_EQ(s->schema_version(), n + 2);
   EXPECT_EQ(raw_count(f2, "SELECT COUNT(*) FROM sqlite_master WHERE name = 'b'"), 1);
 }
 
@@ -376,6 +384,29 @@ TEST_F(StoreTest, Calibration_RunsProgressesAndFinishes) {
                reach::InvalidArgument);
   EXPECT_EQ(error_code_of([&] { store->update_calibration_progress(999, json::object()); }), "db.not_found");
   EXPECT_EQ(error_code_of([&] { store->insert_calibration(999, json::object()); }), "db.constraint");
+}
+
+TEST_F(StoreTest, Experiment_RunsProgressesFinishesAndRecovers) {
+  auto e = store->insert_experiment(json{{"subjects", 2}, {"seed", 7}});
+  EXPECT_EQ(e.status, "running");
+  EXPECT_TRUE(e.summary.is_null());
+  store->update_experiment_progress(e.id, json{{"subjects_done", 1}, {"subjects", 2}, {"fraction", 0.5}});
+  EXPECT_DOUBLE_EQ(store->experiment(e.id)->progress["fraction"].get<double>(), 0.5);
+  store->finish_experiment(e.id, "done", json{{"wall_s", 3.0}}, nullptr);
+  e = *store->experiment(e.id);
+  EXPECT_EQ(e.status, "done");
+  EXPECT_TRUE(e.finished_utc);
+  EXPECT_DOUBLE_EQ(e.summary["wall_s"].get<double>(), 3.0);
+  EXPECT_THROW(store->finish_experiment(e.id, "running", nullptr, nullptr), reach::InvalidArgument);
+  EXPECT_EQ(error_code_of([&] { store->update_experiment_progress(999, json::object()); }), "db.not_found");
+  // One left running by a crash fails at the next open, with server.restarted.
+  const auto left = store->insert_experiment(json::object());
+  store.reset();
+  store = Store::open(file);
+  EXPECT_EQ(store->open_report().experiments_failed, 1);
+  EXPECT_EQ(store->experiment(left.id)->status, "failed");
+  EXPECT_EQ(store->experiment(left.id)->error["code"], "server.restarted");
+  EXPECT_EQ(store->experiments({}).items.size(), 2u);
 }
 
 // --- models -----------------------------------------------------------------------------------

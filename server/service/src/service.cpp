@@ -18,6 +18,7 @@
 #include "reach/service/auth.hpp"
 #include "reach/service/calibrations.hpp"
 #include "reach/service/context.hpp"
+#include "reach/service/experiments.hpp"
 #include "reach/service/sessions.hpp"
 #include "reach/service/stream_input.hpp"
 #include "reach/service/views.hpp"
@@ -77,6 +78,13 @@ json mean_of(const std::vector<db::Trial>& trials, const std::string& key) {
   return n ? json(sum / n) : json(nullptr);
 }
 
+// A 201/202 answer with the Location of what it made (body["id"] under base).
+net::Response created_response(int status, const json& body, const std::string& base) {
+  net::Response r = json_response(status, body);
+  r.headers.push_back({"Location", base + "/" + std::to_string(body.at("id").get<std::int64_t>())});
+  return r;
+}
+
 }  // namespace
 
 struct Service::Impl {
@@ -92,6 +100,7 @@ struct Service::Impl {
   ServiceContext ctx;
   std::unique_ptr<SessionManager> sessions;
   std::unique_ptr<CalibrationManager> calibrations;
+  std::unique_ptr<ExperimentManager> experiments;
   std::optional<std::string> admin_token;
   std::atomic<std::int64_t>* auth_failures = nullptr;
   bool started = false, stopped = false;
@@ -201,7 +210,7 @@ void Service::Impl::add_routes() {
     j.erase("revoked_utc");
     j["token"] = created.token;
     log.info("token.created", {{"token_id", created.record.id}, {"role", role}, {"label", label}});
-    return json_response(201, j);
+    return created_response(201, j, "/api/v1/tokens");
   });
   route("GET", api + "/tokens", Access::admin, [this](const net::Request& r, const Principal&) {
     return json_response(200, page_json(store->tokens(page_from(r)), token_json));
@@ -223,7 +232,7 @@ void Service::Impl::add_routes() {
     const std::string notes = b.opt_string("notes", 0, 4096).value_or("");
     b.finish();
     try {
-      return json_response(201, subject_json(store->insert_subject(code, notes)));
+      return created_response(201, subject_json(store->insert_subject(code, notes)), "/api/v1/subjects");
     } catch (const db::DbError& e) {
       if (e.code() == "db.constraint") throw ApiError(409, "subject.conflict", "a subject with code '" + code + "' exists", "code");
       throw;
@@ -323,7 +332,7 @@ void Service::Impl::add_routes() {
     const auto saved = store->insert_recording(rec);
     cleanup.p.reset();
     log.info("recording.uploaded", {{"recording_id", saved.id}, {"subject_id", id}, {"bytes", saved.bytes}});
-    return json_response(201, recording_json(saved));
+    return created_response(201, recording_json(saved), "/api/v1/recordings");
   }, {"format", "name"}, upload);
   route("GET", api + "/subjects/{id}/recordings", Access::read, [this](const net::Request& r, const Principal&) {
     const auto id = path_id(r);
@@ -340,7 +349,7 @@ void Service::Impl::add_routes() {
   // Calibrations.
   route("POST", api + "/subjects/{id}/calibrations", Access::write, [this](const net::Request& r, const Principal&) {
     const auto id = path_id(r);
-    return json_response(202, calibrations->create(id, parse_body(r)));
+    return created_response(202, calibrations->create(id, parse_body(r)), "/api/v1/calibrations");
   });
   route("GET", api + "/subjects/{id}/calibrations", Access::read, [this](const net::Request& r, const Principal&) {
     const auto id = path_id(r);
@@ -387,7 +396,7 @@ void Service::Impl::add_routes() {
 
   // Sessions.
   route("POST", api + "/sessions", Access::write, [this](const net::Request& r, const Principal&) {
-    return json_response(201, sessions->create(parse_body(r)));
+    return created_response(201, sessions->create(parse_body(r)), "/api/v1/sessions");
   });
   route("GET", api + "/sessions", Access::read, [this](const net::Request& r, const Principal&) {
     const auto subject = query_id(r, "subject_id");
@@ -501,6 +510,16 @@ void Service::Impl::add_routes() {
     }
     return json_response(200, {{"subject_id", opt(f.subject_id)}, {"methods", methods}});
   }, {"subject_id"});
+  // Experiments (issue 8): the paper's study on a virtual cohort, stored like any sessions.
+  route("POST", api + "/experiments", Access::write, [this](const net::Request& r, const Principal&) {
+    return created_response(202, experiments->create(parse_body(r)), "/api/v1/experiments");
+  });
+  route("GET", api + "/experiments", Access::read, [this](const net::Request& r, const Principal&) {
+    return json_response(200, page_json(store->experiments(page_from(r)), experiment_json));
+  }, {"after", "limit"});
+  route("GET", api + "/experiments/{id}", Access::read, [this](const net::Request& r, const Principal&) {
+    return json_response(200, experiments->get(path_id(r)));
+  });
   route("GET", api + "/events", Access::read, [this](const net::Request& r, const Principal&) {
     return json_response(200, page_json(store->events(query_id(r, "session_id"), page_from(r)), event_json));
   }, {"session_id", "after", "limit"});
@@ -521,7 +540,9 @@ void Service::Impl::add_websockets() {
     net::WsAccept a;
     try {
       const auto id = path_id(r);
-      const bool known = kind == "session" ? sessions->exists(id) : store->calibration(id).has_value();
+      const bool known = kind == "session"       ? sessions->exists(id)
+                         : kind == "experiment" ? experiments->exists(id)
+                                                : store->calibration(id).has_value();
       std::string token;
       bool offered_v1 = false;
       if (auto it = r.query.find("token"); it != r.query.end()) token = it->second;
@@ -559,7 +580,9 @@ void Service::Impl::add_websockets() {
       a.channel = kind + "/" + std::to_string(id);
       a.role = p->role;
       if (offered_v1) a.subprotocol = "reach.v1";
-      a.greeting = kind == "session" ? sessions->greeting(id, p->role) : calibrations->greeting(id, p->role);
+      a.greeting = kind == "session"       ? sessions->greeting(id, p->role)
+                   : kind == "experiment" ? experiments->greeting(id, p->role)
+                                          : calibrations->greeting(id, p->role);
     } catch (const ApiError& e) {
       a.refusal = net::error_response(e.status(), e.code(), e.what(), e.field());
     }
@@ -591,6 +614,10 @@ void Service::Impl::add_websockets() {
     c->send(reply.dump(), net::Priority::reliable);
   };
   server->websocket("/ws/calibrations/{id}", cal);
+  net::WsRoute exp;
+  exp.on_upgrade = [upgrade](const net::Request& r) { return upgrade(r, "experiment"); };
+  exp.on_message = cal.on_message;  // only pings
+  server->websocket("/ws/experiments/{id}", exp);
 
   // The live EEG input (proto/eeg-stream.md): admin or operator, one bridge at a time.
   net::WsRoute eeg;
@@ -721,6 +748,7 @@ void Service::start() {
   m.auth_failures = &m.metrics.counter("reach_auth_failures_total", "Requests refused for a missing or invalid token");
   m.sessions = std::make_unique<SessionManager>(m.ctx);
   m.calibrations = std::make_unique<CalibrationManager>(m.ctx);
+  m.experiments = std::make_unique<ExperimentManager>(m.ctx);
   auto* server = m.server.get();
   auto* sessions = m.sessions.get();
   auto* calibrations = m.calibrations.get();
@@ -762,6 +790,7 @@ void Service::shutdown() {
   m.log.info("server.stopping");
   if (m.sessions) m.sessions->shutdown();          // arms stopped, running trials aborted
   if (m.calibrations) m.calibrations->shutdown();  // running jobs end failed (server.shutdown)
+  if (m.experiments) m.experiments->shutdown();    // stops after the running subject
   if (m.server) m.server->stop();
   if (m.writer) {
     m.writer->enqueue(db::Event{0, std::nullopt, "info", "server.stopped", "shut down cleanly", json::object(), ""});
@@ -769,6 +798,7 @@ void Service::shutdown() {
   }
   m.sessions.reset();
   m.calibrations.reset();
+  m.experiments.reset();
   m.writer.reset();
   m.log.info("server.stopped");
 }

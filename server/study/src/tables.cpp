@@ -70,6 +70,9 @@ StepRow step_row(const std::string& subject, const std::string& method, const st
   r.projected_x_mm = s.projected_mm.x();
   r.projected_y_mm = s.projected_mm.y();
   r.tracking_error_mm = s.tracking_error_mm;
+  r.rho = s.rho;
+  r.alpha = s.alpha;
+  r.tcp_z_mm = s.tcp_mm.z();
   return r;
 }
 

@@ -164,6 +164,18 @@ struct Event {
   std::string created_utc;
 };
 
+// The paper's study run by the server (issue 8); its sessions carry config.experiment_id.
+struct Experiment {
+  std::int64_t id = 0;
+  std::string status = "running";  // "running" | "done" | "failed"
+  nlohmann::json request = nlohmann::json::object();
+  nlohmann::json progress = nlohmann::json::object();  // {sessions_done, sessions_total, fraction}
+  nlohmann::json summary;                              // null until done (the --json summary)
+  nlohmann::json error;                                // null or {"code", "message"}
+  std::string created_utc;
+  std::optional<std::string> finished_utc;
+};
+
 struct TrialFilter {
   std::optional<std::int64_t> subject_id, session_id;
   std::optional<std::string> method, task, status;
@@ -176,6 +188,7 @@ struct OpenReport {
   int trials_aborted = 0;        // left "running" by a crash, now "aborted"
   int sessions_aborted = 0;      // left "running"/"paused"/"created"-and-started, now "aborted"
   int calibrations_failed = 0;   // left "running", now "failed" (error code server.restarted)
+  int experiments_failed = 0;    // the same for experiments
 };
 
 // Added: knobs of open(). The defaults are what the service uses.
@@ -271,6 +284,14 @@ public:
   Event insert_event(const Event& e);
   void insert_events(const std::vector<Event>& events);  // one transaction
   Page<Event> events(std::optional<std::int64_t> session_id, const PageRequest& page);
+
+  // Experiments.
+  Experiment insert_experiment(const nlohmann::json& request);
+  std::optional<Experiment> experiment(std::int64_t id);
+  Page<Experiment> experiments(const PageRequest& page);
+  void update_experiment_progress(std::int64_t id, const nlohmann::json& progress);
+  void finish_experiment(std::int64_t id, const std::string& status, const nlohmann::json& summary,
+                         const nlohmann::json& error);
 
   // Seconds spent in the last write transactions, for /metrics (each write call records one).
   std::vector<double> take_write_latencies_s();

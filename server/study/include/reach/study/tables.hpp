@@ -40,6 +40,9 @@ struct StepRow {
   double cursor_x_px = 0, cursor_y_px = 0, target_x_px = 0, target_y_px = 0;
   double tcp_x_mm = 0, tcp_y_mm = 0, projected_x_mm = 0, projected_y_mm = 0;
   double tracking_error_mm = 0;
+  // Kept for the database (not written to steps.csv): the decoder's output and the TCP height.
+  std::vector<double> rho;             // (4)
+  double alpha = 0, tcp_z_mm = 0;
 };
 
 // decode_latency_s (wall time) is left out on purpose: the tables are reproducible.

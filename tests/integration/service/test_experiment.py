@@ -1,0 +1,54 @@
+"""Issue 8 §2: POST /api/v1/experiments runs the paper's study on a virtual cohort in the
+server; its progress comes over /ws/experiments/{id}, its sessions and trials are stored like
+any others (GET /trials, /results/summary), and its summary has the `reach experiment --json`
+shape. Here one subject (about 10 s)."""
+from reach_service import Server, check, receive_json, run, validate, wait_for
+
+
+def main(reach):
+    srv = Server(reach).start()
+    try:
+        tok = srv.admin
+        r = srv.call("POST", "/api/v1/experiments", tok, {"subjects": 1, "seed": 3}, expect=202,
+                     schema="schemas/experiment-accepted.json")
+        check(r.headers.get("Location") == "/api/v1/experiments/%d" % r.json()["id"], "Location %s" % r.headers.get("Location"))
+        e = r.json()
+        srv.call("POST", "/api/v1/experiments", tok, {"subjects": 1}, expect=409)
+        ws = srv.ws(e["ws"], tok)
+        hello = receive_json(ws)
+        check(hello["type"] == "hello" and hello["experiment_id"] == e["id"], "hello %s" % hello)
+        last = None
+        while last is None or last["status"] == "running":
+            m = receive_json(ws, 120)
+            if m["type"] == "experiment":
+                last = m
+        ws.close()
+        check(last["status"] == "done" and last["fraction"] == 1.0, "experiment ended %s" % last)
+        done = srv.call("GET", "/api/v1/experiments/%d" % e["id"], tok, expect=200, schema="schemas/experiment.json").json()
+        summary = done["summary"]
+        for m in ("proposed", "dav", "dv"):
+            check(summary["methods"][m]["single_reaching_time_s"] is not None, "no %s reaching time" % m)
+        sessions = srv.call("GET", "/api/v1/sessions", tok, params={"limit": 100}, expect=200,
+                            schema="schemas/session-list.json").json()["items"]
+        mine = [s for s in sessions if s["config"].get("experiment_id") == e["id"]]
+        check(len(mine) == 6 and all(s["state"] == "finished" for s in mine), "experiment sessions %s" % [s["state"] for s in mine])
+        subject_id = mine[0]["subject_id"]
+        trials = srv.call("GET", "/api/v1/trials", tok, params={"subject_id": subject_id, "limit": 500}, expect=200).json()["items"]
+        check(len(trials) >= 8 * 3 + 3 * 3, "only %d trials stored" % len(trials))
+        one = srv.call("GET", "/api/v1/trials/%d" % trials[0]["id"], tok, expect=200, schema="schemas/trial-detail.json").json()
+        check(len(one["steps"]) == one["metrics"]["n_steps"], "stored steps %d vs n_steps %d" % (len(one["steps"]), one["metrics"]["n_steps"]))
+        res = srv.call("GET", "/api/v1/results/summary", tok, params={"subject_id": subject_id}, expect=200,
+                       schema="schemas/results-summary.json").json()
+        check(res["methods"]["proposed"]["single"]["n_trials"] >= 8, "summary %s" % res["methods"]["proposed"])
+        print("experiment: 1 subject, %d trials stored, proposed single reaching %.2f s, wall %.1f s" % (
+            len(trials), summary["methods"]["proposed"]["single_reaching_time_s"], summary["wall_s"]))
+        check(srv.stop() == 0, "exit code")
+    except Exception:
+        print(srv.log())
+        raise
+    finally:
+        srv.cleanup()
+
+
+if __name__ == "__main__":
+    run(main)
