@@ -201,3 +201,22 @@ TEST(BodyReader, NamesTheFieldOfEveryProblem) {
   r.body = "[1]";
   EXPECT_EQ(code_field([&] { parse_body(r); }), "request.malformed_json ");
 }
+
+// Found by the abuse suite: a JSON parse error quotes the client's bytes, and an error body
+// with invalid UTF-8 made dump() throw (500 instead of 400).
+TEST(ErrorBody, InvalidUtf8InTheMessage_IsReplacedNotThrown) {
+  const auto r = reach::net::error_response(400, "request.malformed_json", std::string("bad \xff\xfe bytes"));
+  EXPECT_EQ(r.status, 400);
+  const auto j = nlohmann::json::parse(r.body);
+  EXPECT_EQ(j["error"]["code"], "request.malformed_json");
+  reach::net::Request req;
+  req.headers = {{"content-type", "application/json"}};
+  req.body = "{\"code\": \"S\xff\"}";
+  try {
+    parse_body(req);
+    FAIL() << "invalid UTF-8 accepted";
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.code(), "request.malformed_json");
+    EXPECT_NO_THROW(reach::net::error_response(e.status(), e.code(), e.what()));
+  }
+}

@@ -20,7 +20,8 @@ Response error_response(int status, const std::string& code, const std::string& 
   if (!field.empty()) err["field"] = field;
   Response r;
   r.status = status;
-  r.body = nlohmann::json{{"error", err}}.dump();
+  // A message may quote the client's bytes (a JSON parse error does): never fail on bad UTF-8.
+  r.body = nlohmann::json{{"error", err}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   return r;
 }
 

@@ -611,7 +611,7 @@ void Service::Impl::add_websockets() {
     } catch (const json::parse_error&) {
       reply = {{"type", "error"}, {"code", "request.malformed_json"}, {"message", "the message is not valid JSON"}, {"field", nullptr}};
     }
-    c->send(reply.dump(), net::Priority::reliable);
+    c->send(reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), net::Priority::reliable);
   };
   server->websocket("/ws/calibrations/{id}", cal);
   net::WsRoute exp;
@@ -654,7 +654,7 @@ void Service::Impl::add_websockets() {
   };
   eeg.on_open = [this](const std::shared_ptr<net::WsConnection>& c) {
     if (!stream.connect(c->id())) {
-      c->send(json({{"type", "error"}, {"code", "stream.busy"}, {"message", "another bridge is streaming"}, {"field", nullptr}}).dump(),
+      c->send(json({{"type", "error"}, {"code", "stream.busy"}, {"message", "another bridge is streaming"}, {"field", nullptr}}).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
               net::Priority::reliable);
       c->close(1008, "another bridge is streaming");
       return;
@@ -663,7 +663,7 @@ void Service::Impl::add_websockets() {
   };
   auto answer = [](const std::shared_ptr<net::WsConnection>& c, const eeg::stream::Status& st) {
     if (!st.ok())
-      c->send(json({{"type", "error"}, {"code", st.code}, {"message", st.message}, {"field", nullptr}}).dump(),
+      c->send(json({{"type", "error"}, {"code", st.code}, {"message", st.message}, {"field", nullptr}}).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
               net::Priority::reliable);
   };
   eeg.on_message = [this, answer](const std::shared_ptr<net::WsConnection>& c, const std::string& text) {
@@ -671,7 +671,7 @@ void Service::Impl::add_websockets() {
     answer(c, st);
     if (st.ok()) {
       const auto info = stream.info();
-      c->send(json({{"type", "eeg.ready"}, {"srate_hz", info.srate_hz}, {"n_channels", info.channel_names.size()}}).dump(),
+      c->send(json({{"type", "eeg.ready"}, {"srate_hz", info.srate_hz}, {"n_channels", info.channel_names.size()}}).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
               net::Priority::reliable);
     }
   };
