@@ -62,8 +62,17 @@ def main(reach):
             r = srv.call(method, url, token="rt.1.not-the-secret")
             check(r.status_code == 401 and r.json()["error"]["code"] == "auth.invalid_token",
                   "%s %s with a bad token → %d" % (method, url, r.status_code))
-            # A supervisor writes nothing and reads everything the spec lets it read.
+            # Each role gets exactly what the spec's x-roles give it: supervisors write nothing,
+            # operators touch no tokens and no /metrics.
             roles = op_spec.get("x-roles", [])
+            # (unknown ids, so an allowed write changes nothing)
+            r = srv.call(method, concrete(path, {}).replace("/1", "/999999"), token=op,
+                         body={} if method in ("POST", "PATCH") else None)
+            if "operator" in roles:
+                check(r.status_code != 403, "%s %s: operator refused (%d)" % (method, url, r.status_code))
+            else:
+                check(r.status_code == 403 and r.json()["error"]["code"] == "auth.forbidden",
+                      "%s %s as operator → %d %s" % (method, url, r.status_code, r.text[:200]))
             r = srv.call(method, url, token=sup, body={} if method in ("POST", "PATCH") else None)
             if "supervisor" in roles:
                 check(r.status_code != 403, "%s %s: supervisor refused a read (%d)" % (method, url, r.status_code))
@@ -124,7 +133,18 @@ def main(reach):
         check(srv.call("GET", "/api/v1/health").status_code == 200, "the server is not up after the bad input")
         print("bad input: %d cases answered as documented; nothing changed" % len(cases))
 
+        # CORS is closed: no Access-Control-Allow-Origin, a preflight is not answered as allowed.
+        r = srv.call("GET", "/api/v1/subjects", admin, headers={"Origin": "http://evil.example"})
+        check("Access-Control-Allow-Origin" not in r.headers, "CORS header sent: %s" % r.headers)
+        r = srv.call("OPTIONS", "/api/v1/subjects", headers={"Origin": "http://evil.example",
+                                                             "Access-Control-Request-Method": "POST"})
+        check(r.status_code in (401, 404, 405) and "Access-Control-Allow-Origin" not in r.headers,
+              "preflight → %d %s" % (r.status_code, r.headers))
         check(srv.stop() == 0, "exit code")
+        # No token ever reaches the log (the admin token was printed once on stdout, not logged).
+        log = srv.log()
+        for t in (admin, sup, op):
+            check(t.split(".")[-1] not in log, "a token's secret is in the server log")
     except Exception:
         print(srv.log())
         raise
