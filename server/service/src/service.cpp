@@ -99,6 +99,7 @@ struct Service::Impl {
   StreamHub stream;
   ServiceContext ctx;
   std::unique_ptr<SessionManager> sessions;
+  std::atomic<SessionManager*> sessions_ptr{nullptr};  // for the writer thread's callback
   std::unique_ptr<CalibrationManager> calibrations;
   std::unique_ptr<ExperimentManager> experiments;
   std::optional<std::string> admin_token;
@@ -703,6 +704,8 @@ void Service::start() {
                            {"calibrations_failed", rep.calibrations_failed}});
   m.writer = std::make_unique<db::StepWriter>(*m.store, db::WriterParams{}, [&m](const db::DbError& e) {
     m.log.error("db.write_failed", {{"error", e.what()}, {"code", e.code()}});
+    // Fail safe: nothing runs on while its data cannot be kept (the batch is retried meanwhile).
+    if (auto* sessions = m.sessions_ptr.load()) sessions->on_store_failure(e.code(), e.what());
   });
   m.auth = std::make_unique<TokenAuth>(*m.store);
   m.limiter = std::make_unique<FailureLimiter>(m.config.auth_failures_per_minute);
@@ -747,6 +750,7 @@ void Service::start() {
   m.ctx.alerts_total = &m.metrics.counter("reach_alerts_total", "Alerts raised by sessions");
   m.auth_failures = &m.metrics.counter("reach_auth_failures_total", "Requests refused for a missing or invalid token");
   m.sessions = std::make_unique<SessionManager>(m.ctx);
+  m.sessions_ptr = m.sessions.get();
   m.calibrations = std::make_unique<CalibrationManager>(m.ctx);
   m.experiments = std::make_unique<ExperimentManager>(m.ctx);
   auto* server = m.server.get();
@@ -788,6 +792,7 @@ void Service::shutdown() {
   if (!m.started || m.stopped) return;
   m.stopped = true;
   m.log.info("server.stopping");
+  m.sessions_ptr = nullptr;
   if (m.sessions) m.sessions->shutdown();          // arms stopped, running trials aborted
   if (m.calibrations) m.calibrations->shutdown();  // running jobs end failed (server.shutdown)
   if (m.experiments) m.experiments->shutdown();    // stops after the running subject

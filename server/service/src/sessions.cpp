@@ -358,6 +358,8 @@ json SessionManager::session_json(const db::Session& s) {
   json counts = {{"trials_done", 0}, {"hits", 0}, {"failures", 0}, {"steps", 0},
                  {"current_trial", -1}, {"current_attempt", 0}, {"t_s", 0.0}};
   if (auto live = find(s.id)) {
+    // The loop's own state: the stored one may lag (e.g. while the store cannot be written).
+    if (live->started()) j["state"] = session_state_text(live->runner().state());
     const auto c = live->runner().counts();
     counts = {{"trials_done", c.trials_done}, {"hits", c.hits},           {"failures", c.failures},
               {"steps", c.steps},             {"current_trial", c.current_trial}, {"current_attempt", c.current_attempt},
@@ -745,6 +747,24 @@ void SessionManager::monitor() {
       ctx_.writer->enqueue(db::Event{0, s->id(), "warning", "operator.absent", "no operator connected: session paused", json::object(), ""});
     }
   }
+}
+
+void SessionManager::on_store_failure(const std::string& code, const std::string& message) {
+  std::vector<std::shared_ptr<LiveSession>> running;
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& [id, s] : live_)
+      if (s->runner().state() == task::SessionState::running) running.push_back(s);
+  }
+  for (auto& s : running) {
+    s->runner().pause();
+    s->publish({{"type", "alert"}, {"kind", "db.unwritable"}, {"level", "error"},
+                {"message", "the database cannot be written (" + code + "): session paused, arm stopped; " + message},
+                {"t", 0.0}},
+               net::Priority::reliable);
+  }
+  if (!running.empty())
+    ctx_.log->error("session.paused_for_store", {{"sessions", running.size()}, {"code", code}, {"error", message}});
 }
 
 void SessionManager::shutdown() {

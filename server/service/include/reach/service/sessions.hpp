@@ -42,6 +42,10 @@ public:
   void on_message(std::int64_t id, const std::shared_ptr<net::WsConnection>& c, const std::string& text);
   void on_close(std::int64_t id, const std::shared_ptr<net::WsConnection>& c);
 
+  // The store cannot be written (the writer's batch failed): every running session is paused
+  // (its arm stopped) with an alert; an operator resumes it once the store is back.
+  void on_store_failure(const std::string& code, const std::string& message);
+
   // Stops every session (running trials end "aborted", arms stopped) and marks them aborted.
   void shutdown();
 
