@@ -57,6 +57,7 @@ const KeyDef kKeys[] = {
     {"ws_send_queue", "messages queued per WebSocket client before old state frames are dropped"},
     {"ws_idle_timeout_s", "a WebSocket silent this long (no frame, no pong) is closed, s"},
     {"auth_failures_per_minute", "failed authentications per client address per minute before 429"},
+    {"stimulus_timeout_s", "pause a realtime session when its stimulus page stops reporting frames for this long, s (0: never)"},
     {"operator_absent_s", "pause a realtime session after this long without an operator connected, s (0: never)"},
     {"ur_host", "address of the real UR5 for sessions with robot \"ur\" (empty: refused)"},
 };
@@ -83,6 +84,7 @@ std::string text_of(const ServeConfig& c, const std::string& key) {
   else if (key == "ws_idle_timeout_s") o << c.ws_idle_timeout_s;
   else if (key == "auth_failures_per_minute") o << c.auth_failures_per_minute;
   else if (key == "operator_absent_s") o << c.operator_absent_s;
+  else if (key == "stimulus_timeout_s") o << c.stimulus_timeout_s;
   else if (key == "ur_host") o << c.ur_host;
   return o.str();
 }
@@ -164,6 +166,7 @@ void set_key(ServeConfig& c, const std::string& key, const std::string& v, const
   else if (key == "ws_idle_timeout_s") c.ws_idle_timeout_s = parse_double(where, v, 1.0, 86400.0);
   else if (key == "auth_failures_per_minute") c.auth_failures_per_minute = static_cast<int>(parse_int(where, v, 1, 1 << 20));
   else if (key == "operator_absent_s") c.operator_absent_s = parse_double(where, v, 0.0, 86400.0);
+  else if (key == "stimulus_timeout_s") c.stimulus_timeout_s = parse_double(where, v, 0.0, 86400.0);
   else if (key == "ur_host") c.ur_host = v;
   else throw InvalidArgument(where, "unknown key '" + key + "'", "one of the keys `reach serve --help` lists");
 }

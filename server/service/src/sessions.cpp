@@ -148,6 +148,7 @@ public:
     return last_arm_.empty() ? std::nullopt : std::optional<std::string>(last_arm_);
   }
   int operators_connected = 0;  // guarded by the manager's mutex
+  std::atomic<double> last_frames_wall_s{0.0};  // the stimulus page's last frames report (0: none yet)
   double last_operator_wall_s = wall_s();
 
   // --- SessionObserver (the loop thread) ---
@@ -707,6 +708,7 @@ void SessionManager::on_message(std::int64_t id, const std::shared_ptr<net::WsCo
       ib.finish();
       b.finish();
       f.intervals_ms = intervals;
+      if (live) live->last_frames_wall_s = wall_s();
       ctx_.store->insert_frame_report(f);
       if (f.refresh_hz < 2 * 12.0 + 1e-9 && live)
         live->publish({{"type", "alert"}, {"kind", "display.too_slow"}, {"level", "warning"},
@@ -730,6 +732,29 @@ void SessionManager::monitor() {
   // Realtime sessions with nobody at the controls pause after operator_absent_s.
   while (!stopping_) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    // A stimulus page that reported frames and fell silent: the subject no longer sees the
+    // stimuli, so the decoded EEG means nothing. Pause until an operator resumes.
+    if (ctx_.config.stimulus_timeout_s > 0) {
+      std::vector<std::shared_ptr<LiveSession>> lost;
+      {
+        std::lock_guard lock(mutex_);
+        for (auto& [id, s] : live_) {
+          const double last = s->last_frames_wall_s.load();
+          if (s->realtime() && last > 0 && s->runner().state() == task::SessionState::running &&
+              wall_s() - last > ctx_.config.stimulus_timeout_s)
+            lost.push_back(s);
+        }
+      }
+      for (auto& s : lost) {
+        s->last_frames_wall_s = 0.0;  // once; frames again re-arm it
+        s->runner().pause();
+        s->publish({{"type", "alert"}, {"kind", "display.lost"}, {"level", "error"},
+                    {"message", "the stimulus page stopped reporting frames: session paused"}, {"t", 0.0}},
+                   net::Priority::reliable);
+        ctx_.writer->enqueue(db::Event{0, s->id(), "error", "display.lost", "the stimulus page stopped reporting frames: session paused",
+                                       json::object(), ""});
+      }
+    }
     if (ctx_.config.operator_absent_s <= 0) continue;
     std::vector<std::shared_ptr<LiveSession>> to_pause;
     {

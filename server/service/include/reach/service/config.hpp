@@ -29,6 +29,8 @@ struct ServeConfig {
   int ws_send_queue = 256;
   double ws_idle_timeout_s = 30.0;
   int auth_failures_per_minute = 20;      // per client address; beyond: 429
+  double stimulus_timeout_s = 5.0;        // a realtime session whose stimulus page reported frames
+                                          // and then fell silent this long pauses (0: never)
   double operator_absent_s = 0.0;         // > 0: a realtime session pauses when no operator has
                                           // been connected for this long (0: never)
   std::string ur_host;                    // the real UR's address for robot "ur" (empty: refused)

@@ -1,0 +1,70 @@
+"""Issue 9 §1: a realtime session never runs on unattended. (a) Its stimulus page reported
+frames and then stops: after stimulus_timeout_s the session pauses with display.lost and the
+arm stops. (b) The last operator's WebSocket goes away: after operator_absent_s it pauses with
+operator.absent. A supervisor watching sees both."""
+import json
+import time
+
+from reach_service import Server, check, receive_json, run, wait_for
+
+
+def wait_alert(ws, kind, timeout_s):
+    t0 = time.time()
+    while time.time() - t0 < timeout_s:
+        m = receive_json(ws, timeout_s)
+        if m["type"] == "alert" and m["kind"] == kind:
+            return time.time() - t0
+    return None
+
+
+def main(reach):
+    srv = Server(reach, extra_args=["--stimulus-timeout-s", "1.5", "--operator-absent-s", "1.5"]).start()
+    try:
+        tok = srv.admin
+        sup = srv.call("POST", "/api/v1/tokens", tok, {"role": "supervisor", "label": "watch"}, expect=201).json()["token"]
+        subject = srv.call("POST", "/api/v1/subjects", tok, {"code": "FS1"}, expect=201).json()
+        cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % subject["id"], tok,
+                       {"source": {"kind": "virtual", "subject_seed": 2}, "pace": "fast"}, expect=202).json()
+        wait_for(lambda: srv.call("GET", "/api/v1/calibrations/%d" % cal["id"], tok).json()["status"] == "done", 60, "calibration")
+        body = {"subject_id": subject["id"], "method": "dav", "task": "single", "source": {"kind": "virtual"}, "pace": "realtime"}
+
+        # (a) The stimulus page falls silent.
+        s = srv.call("POST", "/api/v1/sessions", tok, body, expect=201).json()
+        page = srv.ws(s["ws"], tok)
+        watch = srv.ws(s["ws"], sup)
+        page.send(json.dumps({"type": "control", "action": "start"}))
+        for _ in range(3):
+            page.send(json.dumps({"type": "frames", "refresh_hz": 60, "frames": 60, "dropped": 0,
+                                  "intervals_ms": {"mean": 16.7, "sd": 0.1, "p99": 17.0, "max": 17.2}}))
+            time.sleep(0.5)
+        check(srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] == "running", "not running while frames come")
+        took = wait_alert(watch, "display.lost", 6)
+        check(took is not None, "no display.lost alert after the frames stopped")
+        check(srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] == "paused", "not paused after display.lost")
+        srv.call("POST", "/api/v1/sessions/%d/stop" % s["id"], tok, expect=200)
+        page.close()
+        watch.close()
+
+        # (b) The operator goes away (the supervisor does not count as one).
+        s = srv.call("POST", "/api/v1/sessions", tok, body, expect=201).json()
+        op = srv.ws(s["ws"], tok)
+        watch = srv.ws(s["ws"], sup)
+        op.send(json.dumps({"type": "control", "action": "start"}))
+        time.sleep(2.5)
+        check(srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] == "running", "paused with the operator there")
+        op.close()
+        took2 = wait_alert(watch, "operator.absent", 6)
+        check(took2 is not None, "no operator.absent alert after the operator left")
+        check(srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] == "paused", "not paused without operator")
+        watch.close()
+        print("fail safe: display.lost %.1f s and operator.absent %.1f s after the cause (limits 1.5 s), both paused" % (took, took2))
+        check(srv.stop() == 0, "exit code")
+    except Exception:
+        print(srv.log())
+        raise
+    finally:
+        srv.cleanup()
+
+
+if __name__ == "__main__":
+    run(main)
