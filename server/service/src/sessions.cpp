@@ -579,6 +579,10 @@ json SessionManager::control(std::int64_t id, const std::string& action) {
   if (action == "start") {
     if (state != S::created || live->started()) throw conflict(session_state_text(state));
     live->mark_started();
+    {
+      std::lock_guard lock(mutex_);
+      live->last_operator_wall_s = wall_s();  // unattended time counts from the start
+    }
     runner.start();
     wait_for([](S s) { return s != S::created; });
   } else if (action == "pause") {

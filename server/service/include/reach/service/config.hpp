@@ -31,7 +31,7 @@ struct ServeConfig {
   int auth_failures_per_minute = 20;      // per client address; beyond: 429
   double stimulus_timeout_s = 5.0;        // a realtime session whose stimulus page reported frames
                                           // and then fell silent this long pauses (0: never)
-  double operator_absent_s = 0.0;         // > 0: a realtime session pauses when no operator has
+  double operator_absent_s = 60.0;        // > 0: a realtime session pauses when no operator has
                                           // been connected for this long (0: never)
   std::string ur_host;                    // the real UR's address for robot "ur" (empty: refused)
 
