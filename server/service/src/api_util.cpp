@@ -33,7 +33,8 @@ nlohmann::json parse_body(const net::Request& r) {
       }
     }
     j = nlohmann::json::parse(r.body);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error, and out_of_range for a number beyond double ("1e999"; found by fuzz_rest_body)
     throw ApiError(400, "request.malformed_json", std::string("the body is not valid JSON: ") + e.what());
   }
   if (!j.is_object()) throw ApiError(400, "request.malformed_json", "the body must be a JSON object");

@@ -662,7 +662,8 @@ void Service::Impl::add_websockets() {
     }
     log.info("eeg.bridge_connected", {{"connection", c->id()}});
   };
-  auto answer = [](const std::shared_ptr<net::WsConnection>& c, const eeg::stream::Status& st) {
+  auto answer = [this](const std::shared_ptr<net::WsConnection>& c, const eeg::stream::Status& st) {
+    if (!st.ok() && st.code != "stream.busy") sessions->on_stream_error(st.code, st.message);
     if (!st.ok())
       c->send(json({{"type", "error"}, {"code", st.code}, {"message", st.message}, {"field", nullptr}}).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
               net::Priority::reliable);

@@ -107,6 +107,7 @@ public:
       : ctx_(ctx), rec_(std::move(rec)), hello_(std::move(hello)), fast_(fast), real_robot_(real_robot),
         channel_("session/" + std::to_string(rec_.id)) {}
   bool uses_real_robot() const { return real_robot_; }
+  bool uses_stream() const { return hello_.value("source", "") == "stream"; }
 
   void attach(task::SessionConfig cfg, task::SessionParts parts, std::shared_ptr<eeg::ExternalGaze> gaze) {
     gaze_ = std::move(gaze);
@@ -794,6 +795,23 @@ void SessionManager::on_store_failure(const std::string& code, const std::string
   }
   if (!running.empty())
     ctx_.log->error("session.paused_for_store", {{"sessions", running.size()}, {"code", code}, {"error", message}});
+}
+
+void SessionManager::on_stream_error(const std::string& code, const std::string& message) {
+  std::vector<std::shared_ptr<LiveSession>> users;
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& [id, s] : live_)
+      if (s->uses_stream() && s->runner().state() == task::SessionState::running) users.push_back(s);
+  }
+  for (auto& s : users) {
+    s->runner().pause();
+    s->publish({{"type", "alert"}, {"kind", "eeg.bad_input"}, {"level", "error"},
+                {"message", "the EEG bridge sent bad data (" + code + ": " + message + "): session paused, arm stopped"},
+                {"t", 0.0}},
+               net::Priority::reliable);
+    ctx_.writer->enqueue(db::Event{0, s->id(), "error", "eeg.bad_input", code + ": " + message, json::object(), ""});
+  }
 }
 
 void SessionManager::shutdown() {

@@ -98,9 +98,22 @@ def main(reach):
         check(right * 4 >= len(steps) * 3, "an 8 Hz stream decoded as right in %d of %d steps: %s" % (right, len(steps), steps))
         check(last_x is not None and last_x > first_x + 30, "the cursor did not move right: %s → %s" % (first_x, last_x))
         print("stream: %d samples sent, %d of %d steps decoded right, cursor %.0f → %.0f px" % (sent[0], right, len(steps), first_x, last_x))
-        # The bridge falls silent: the session says so.
+        # A bad frame mid-session (wrong channel count): error on the socket, session paused.
         stop.set()
         th.join()
+        bad = struct.pack("<IHHIQHH", 0x31455352, 1, 24, 1, sent[0], 3, 1) + struct.pack("<3f", 1, 2, 3)
+        bridge.send(bad, opcode=websocket.ABNF.OPCODE_BINARY)
+        got_alert = False
+        deadline = time.time() + 5
+        while time.time() < deadline and not got_alert:
+            m = receive_json(watch, 5)
+            got_alert = m["type"] == "alert" and m["kind"] == "eeg.bad_input"
+        check(got_alert, "no eeg.bad_input alert after a frame with the wrong channel count")
+        wait_for(lambda: srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] == "paused", 3, "paused")
+        e = json.loads(bridge.recv())
+        check(e["code"] == "stream.channel_count", "wrong channel count answered %s" % e)
+        srv.call("POST", "/api/v1/sessions/%d/resume" % s["id"], tok, expect=200)
+        # The bridge falls silent: the session says so.
         stalled = None
         deadline = time.time() + 10
         while time.time() < deadline and not stalled:

@@ -46,6 +46,10 @@ public:
   // (its arm stopped) with an alert; an operator resumes it once the store is back.
   void on_store_failure(const std::string& code, const std::string& message);
 
+  // The EEG bridge sent something the stream refuses (proto/eeg-stream.md §3): the running
+  // session that uses the stream pauses (arm stopped) with an eeg.bad_input alert.
+  void on_stream_error(const std::string& code, const std::string& message);
+
   // Stops every session (running trials end "aborted", arms stopped) and marks them aborted.
   void shutdown();
 
