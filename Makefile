@@ -7,7 +7,7 @@ REACH_DATA_DIR ?= $(abspath ../shared/data)
 export REACH_DATA_DIR
 CTEST_ARGS ?=
 
-.PHONY: all deps configure build test run eval bench golden paper-check clean help
+.PHONY: all deps configure build test run eval bench golden paper-check e2e clean help asan-test tsan-test fuzz
 
 all: build
 
@@ -16,7 +16,10 @@ help:
 	@echo "make eval    the offline evaluation of the shared real-EEG data set"
 	@echo "make test    install, build, run every test (CTEST_ARGS='-L unit' for a subset)"
 	@echo "make bench   benchmarks, printed as 'name: value unit'"
+	@echo "make e2e     the browser tests (screenshots in build/e2e-screenshots)"
 	@echo "make golden  regenerate the scipy and scikit-learn reference values in tests/golden/"
+	@echo "make asan-test / tsan-test  the tests under ASan+UBSan / TSan (build-asan, build-tsan)"
+	@echo "make fuzz    the libFuzzer targets, FUZZ_SECONDS each (default 20; build-fuzz, clang-14)"
 
 deps:
 	@scripts/install-deps
@@ -40,6 +43,10 @@ run: build
 eval: build
 	$(BUILD)/bin/reach eval --dataset $(REACH_DATA_DIR)/ssvep-exo-kalunga2016 --protocol lin2007
 
+# The browser tests alone (Chromium headless; screenshots in $(BUILD)/e2e-screenshots).
+e2e: build
+	ctest --test-dir $(BUILD) --output-on-failure -L e2e
+
 bench: build
 	@PYTHON=$(PYTHON) BUILD=$(BUILD) scripts/run-bench
 
@@ -53,6 +60,27 @@ golden:
 # that is red by design would hide every other result. It prints what it measured.
 paper-check: build
 	$(BUILD)/bin/test_study_cohort
+
+# Sanitizer runs (issue 9 §4): the unit and integration tests, without the slow ones, the
+# browser e2e and the Python-driven service tests (SAN_CTEST_ARGS overrides the selection,
+# e.g. SAN_CTEST_ARGS='-L unit'). Any sanitizer report fails the test that printed it.
+SAN_CTEST_ARGS ?= -L 'unit|integration' -LE 'slow|e2e' -E '^service[.]'
+asan-test: deps
+	@cmake --preset asan >/dev/null
+	@cmake --build build-asan -j2
+	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	  ctest --test-dir build-asan --output-on-failure -j2 $(SAN_CTEST_ARGS)
+
+tsan-test: deps
+	@cmake --preset tsan >/dev/null
+	@cmake --build build-tsan -j2
+	TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+	  ctest --test-dir build-tsan --output-on-failure -j2 $(SAN_CTEST_ARGS)
+
+# libFuzzer targets (issue 9 §2) for FUZZ_SECONDS each, from tests/fuzz/corpus.
+FUZZ_SECONDS ?= 20
+fuzz: deps
+	FUZZ_SECONDS=$(FUZZ_SECONDS) scripts/run-fuzz
 
 clean:
 	rm -rf $(BUILD)
