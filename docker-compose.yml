@@ -16,9 +16,25 @@ services:
       - ${REACH_DATA_DIR:-../shared/data}:/data:ro
     environment:
       REACH_DATA_DIR: /data
+      # Browser origins allowed to open WebSockets besides the service's own (set it to the
+      # proxy's https origin when the tls profile runs).
+      REACH_ALLOWED_ORIGINS: ${REACH_ALLOWED_ORIGINS:-}
     restart: unless-stopped
     stop_signal: SIGTERM
     stop_grace_period: 10s
+
+  # TLS termination for access from other machines: `docker-compose --profile tls up`.
+  # The service keeps its loopback-only port; remote browsers use https://<host>:8443.
+  tls-proxy:
+    image: nginx:1.22
+    profiles: ["tls"]
+    depends_on: [reach]
+    ports:
+      - "8443:8443"
+    volumes:
+      - ./deploy/nginx-tls.conf:/etc/nginx/nginx.conf:ro
+      - ./deploy/tls:/etc/nginx/tls:ro
+    restart: unless-stopped
 
 volumes:
   reach-db:
