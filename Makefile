@@ -7,7 +7,7 @@ REACH_DATA_DIR ?= $(abspath ../shared/data)
 export REACH_DATA_DIR
 CTEST_ARGS ?=
 
-.PHONY: all deps configure build test run eval bench golden paper-check e2e clean help asan-test tsan-test fuzz
+.PHONY: all deps configure build test run eval bench golden paper-check e2e soak clean help asan-test tsan-test fuzz
 
 all: build
 
@@ -46,6 +46,10 @@ eval: build
 # The browser tests alone (Chromium headless; screenshots in $(BUILD)/e2e-screenshots).
 e2e: build
 	ctest --test-dir $(BUILD) --output-on-failure -L e2e
+
+# 30 minutes of mixed load on one server, memory and latency each minute (issue 9 §4).
+soak: build
+	@$(PYTHON) bench/service_soak.py $(BUILD)/bin/reach
 
 bench: build
 	@PYTHON=$(PYTHON) BUILD=$(BUILD) scripts/run-bench
