@@ -652,6 +652,9 @@ private:
     }
     for (const auto& m : core_->mounts) {
       if (!detail::under_prefix(m, t.path)) continue;
+      bool excluded = false;
+      for (const auto& x : m.exclude) excluded = excluded || t.path.rfind(x, 0) == 0;
+      if (excluded) continue;
       if (req_.method == "GET" || req_.method == "HEAD") {
         mount_ = &m;
         kind_ = Kind::static_file;
@@ -980,14 +983,15 @@ void Server::websocket(const std::string& pattern, WsRoute route) {
   impl_->core->ws_routes.push_back(WsEntry{detail::split_pattern(pattern), std::move(route)});
 }
 
-void Server::static_files(const std::string& prefix, const std::filesystem::path& root, const std::string& fallback) {
+void Server::static_files(const std::string& prefix, const std::filesystem::path& root, const std::string& fallback,
+                          const std::vector<std::string>& exclude) {
   require_not_started(impl_->started);
   std::string p = prefix;
   while (!p.empty() && p.back() == '/') p.pop_back();
   std::error_code ec;
   auto canon = fs::weakly_canonical(fs::absolute(root), ec);
   if (ec) throw reach::Error("net.static_root", "cannot resolve static root " + root.string() + ": " + ec.message());
-  impl_->core->mounts.push_back(detail::StaticMount{p, canon, fallback});
+  impl_->core->mounts.push_back(detail::StaticMount{p, canon, fallback, exclude});
 }
 
 void Server::start() {

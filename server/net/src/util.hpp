@@ -31,6 +31,7 @@ struct StaticMount {
   std::string prefix;           // without trailing slash; "" for the root
   std::filesystem::path root;   // canonical
   std::string fallback;
+  std::vector<std::string> exclude;  // path prefixes this mount never serves (the API's)
 };
 // True when the decoded path lies under the mount's prefix.
 bool under_prefix(const StaticMount& m, const std::string& path);

@@ -772,7 +772,7 @@ void Service::start() {
   m.add_routes();
   m.add_websockets();
   std::string web = m.config.web_root.empty() ? default_web_root() : m.config.web_root;
-  if (!web.empty()) m.server->static_files("/", web);
+  if (!web.empty()) m.server->static_files("/", web, "index.html", {"/api/", "/ws/", "/metrics"});
   m.server->start();
   m.started = true;
   if (m.config.bind != "127.0.0.1" && m.config.bind != "::1" && m.config.bind != "localhost")

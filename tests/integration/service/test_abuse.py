@@ -97,6 +97,13 @@ def main(reach):
             check(status_of(resp) in (400, 404), "%s → %s" % (path, status_of(resp)))
         resp = raw(port, b"GET / HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
         check(status_of(resp) == 200 and b"<title>reach</title>" in resp, "the web root's index is not served")
+        # The client's routes fall back to index.html; the API's never do.
+        resp = raw(port, b"GET /supervisor HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+        check(status_of(resp) == 200 and b"<title>reach</title>" in resp, "client route without the fallback")
+        for method in ("GET", "DELETE"):
+            r = srv.call(method, "/api/v1/nowhere", tok)
+            check(r.status_code == 404 and r.json()["error"]["code"] == "http.not_found",
+                  "%s of an unknown API path with a web root → %d %s" % (method, r.status_code, r.text[:100]))
 
         # An oversized WebSocket frame closes that connection; the server stays up.
         s = srv.call("POST", "/api/v1/subjects", tok, {"code": "AB1"}, expect=201).json()

@@ -144,8 +144,10 @@ public:
   // Files under root for GET paths below prefix (index.html for a directory; unknown paths
   // under prefix that have no extension get fallback, e.g. "index.html", for client routing).
   // Never serves outside root (dot segments, encoded ones, symlinks out of root: 404).
+  // Paths under an exclude prefix (e.g. "/api/") are never served by it: an unknown API path
+  // stays a JSON 404 instead of the client's index.html.
   void static_files(const std::string& prefix, const std::filesystem::path& root,
-                    const std::string& fallback = "index.html");
+                    const std::string& fallback = "index.html", const std::vector<std::string>& exclude = {});
 
   void start();                 // binds (throws reach::Error "net.bind_failed" naming the address)
   void stop();                  // closes the listener and every connection, joins the threads
