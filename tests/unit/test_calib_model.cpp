@@ -200,6 +200,27 @@ TEST(CalibModel, OtherFormatVersionIsRefused) {
   EXPECT_THROW(model_from_json(k), DataError);
 }
 
+// Found by fuzz_model_json: get<int>() of 1e300 is undefined behaviour, and of 2.5 or of -1 for
+// the uint64 seed silently something else. Every integer field must be a JSON integer in range.
+TEST(CalibModel, NonIntegerOrOutOfRangeCounts_AreFormatErrors) {
+  const json good = model_to_json(trained().model);
+  const std::vector<std::pair<json::json_pointer, json>> cases = {
+      {json::json_pointer("/format_version"), 1e300},      {json::json_pointer("/decoder/n_harmonics"), 2.5},
+      {json::json_pointer("/decoder/n_harmonics"), 1e300}, {json::json_pointer("/brightness/K"), -1e20},
+      {json::json_pointer("/brightness/em/seed"), -1},     {json::json_pointer("/provenance/n_trials"), 4294967296LL}};
+  for (const auto& [where, value] : cases) {
+    json j = good;
+    j[where] = value;
+    try {
+      model_from_json(j);
+      ADD_FAILURE() << where.to_string() << " = " << value.dump() << " accepted";
+    } catch (const DataError& e) {
+      EXPECT_EQ(e.code(), "data.model_format") << where.to_string();
+    }
+  }
+  EXPECT_NO_THROW(model_from_json(good));
+}
+
 TEST(CalibModel, OnlineDecisionGivesPosteriorDifference) {
   const CalibrationModel& m = trained().model;
   core::Decision dec;

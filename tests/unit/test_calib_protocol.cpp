@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <set>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "reach/calib/protocol.hpp"
 #include "reach/core/errors.hpp"
@@ -192,6 +194,40 @@ TEST(CalibrationRecordingFile, SaveThenLoad_GivesTheSameRecordingAndTheSameModel
   std::filesystem::remove(path.string() + ".f32");
   std::filesystem::remove(path.string() + ".json");
   EXPECT_THROW(load_recording(path), DataError);
+}
+
+// Found by fuzz_recording: n_samples x channels x 4 overflowed int64, so a hostile n_samples
+// (2^62 + 4 with one channel: 16 bytes after wrapping) passed the size check against a 16-byte
+// file and asked Eigen for 2^62 floats. It must be data.truncated.
+TEST(CalibrationRecordingFile, SampleCountOverflowingTheSizeCheck_IsTruncatedNotAnAllocation) {
+  using namespace reach;
+  using namespace reach::calib;
+  const auto dir = std::filesystem::temp_directory_path() / "reach-calib-recording-overflow";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream bin(dir / "r.f32", std::ios::binary);
+    const float x[4] = {1, 2, 3, 4};
+    bin.write(reinterpret_cast<const char*>(x), sizeof x);
+  }
+  const nlohmann::json meta = {
+      {"format_version", 1}, {"srate_hz", 512.0}, {"channel_names", {"Oz"}},
+      {"n_samples", (std::int64_t{1} << 62) + 4}, {"samples_file", "r.f32"}, {"trials", nlohmann::json::array()},
+      {"events", nlohmann::json::array()},
+      {"protocol", {{"n_blocks", 2}, {"n_stimuli", 4}, {"cue_s", 2.0}, {"flicker_s", 7.0}, {"rest_s", 1.0},
+                    {"lead_in_s", 1.0}, {"latency_s", 0.14}, {"seed", 1}}}};
+  std::ofstream(dir / "r.json") << meta.dump();
+  try {
+    load_recording(dir / "r.json");
+    ADD_FAILURE() << "accepted";
+  } catch (const DataError& e) {
+    EXPECT_EQ(e.code(), "data.truncated") << e.what();
+  }
+  // And a count that is not an integer is refused, not truncated into one.
+  nlohmann::json half = meta;
+  half["n_samples"] = 4.5;
+  std::ofstream(dir / "r.json") << half.dump();
+  EXPECT_THROW(load_recording(dir / "r.json"), DataError);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -564,6 +564,17 @@ TEST(ReadBiosig, EmptyFile_ThrowsTruncated) {
   error_of<DataError>([&] { read_biosig(tmp / "empty.gdf"); }, "data.truncated");
 }
 
+// Found by fuzz_biosig: files that look almost like GDF made libbiosig's sopen fread a NULL
+// FILE* (a segfault, i.e. a crafted upload could kill the server). They never reach it now.
+TEST(ReadBiosig, FuzzFoundNearGdfMagic_IsRefusedBeforeLibbiosig) {
+  TempDir tmp;
+  for (const std::string head : {std::string("GDFALPHA-TRACE-MEDICAL 1.25X"), std::string("GD    P4O")}) {
+    write_text(tmp / "crafted.gdf", head + std::string(2048 - head.size(), '\0'));
+    const std::string msg = error_of<DataError>([&] { read_biosig(tmp / "crafted.gdf"); }, "data.parse");
+    EXPECT_NE(msg.find("not a GDF, EDF or BDF file"), std::string::npos) << msg;
+  }
+}
+
 TEST(ReadBiosig, NotABiosignalFile_ThrowsParseNamingFile) {
   TempDir tmp;
   std::string junk = "session_id,subject\n";

@@ -220,3 +220,21 @@ TEST(ErrorBody, InvalidUtf8InTheMessage_IsReplacedNotThrown) {
     EXPECT_NO_THROW(reach::net::error_response(e.status(), e.code(), e.what()));
   }
 }
+
+// Found by fuzz_rest_body: a number beyond the range of double makes nlohmann throw
+// out_of_range (406), not parse_error; it escaped parse_body and became a 500.
+TEST(ParseBody, NumberOverflow_IsMalformedJsonNot500) {
+  reach::net::Request req;
+  req.headers = {{"content-type", "application/json"}};
+  for (const char* body : {"{\"subject_id\": 1e999}", "{\"window_s\": -7777.77e777}",
+                           "{\"source\": {\"seed\": 555555555555555555000000000000000000000005e9801558}}"}) {
+    req.body = body;
+    try {
+      parse_body(req);
+      FAIL() << "accepted " << body;
+    } catch (const ApiError& e) {
+      EXPECT_EQ(e.status(), 400) << body;
+      EXPECT_EQ(e.code(), "request.malformed_json") << body;
+    }
+  }
+}

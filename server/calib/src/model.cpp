@@ -1,6 +1,7 @@
 #include "reach/calib/model.hpp"
 
 #include <fstream>
+#include <utility>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -21,6 +22,17 @@ double CalibrationModel::posterior_difference(const core::Decision& decision) co
 }
 
 namespace {
+
+// A JSON integer that fits T. get<int>() of a float outside int's range is undefined behaviour,
+// and of 2.7 silently 2 (found by fuzz_model_json); stored files only ever hold integers here.
+template <class T> T integer(const json& v, const char* name) {
+  if (v.is_number_unsigned()) {
+    if (const auto u = v.get<std::uint64_t>(); std::in_range<T>(u)) return static_cast<T>(u);
+  } else if (v.is_number_integer()) {
+    if (const auto s = v.get<std::int64_t>(); std::in_range<T>(s)) return static_cast<T>(s);
+  }
+  throw DataError("model_format", std::string("calibration model: ") + name + " must be an integer in range, got " + v.dump());
+}
 
 json gmm_to_json(const core::GaussianMixture& g) {
   json covs = json::array();
@@ -129,7 +141,7 @@ json model_to_json(const CalibrationModel& m) {
 
 CalibrationModel model_from_json(const json& j) {
   try {
-    const int version = j.at("format_version").get<int>();
+    const int version = integer<int>(j.at("format_version"), "format_version");
     if (version != CalibrationModel::kFormatVersion)
       throw DataError("model_format", "calibration model format_version " + std::to_string(version) +
                                           " is not supported (this build reads " +
@@ -137,30 +149,30 @@ CalibrationModel model_from_json(const json& j) {
     CalibrationModel m;
     const json& d = j.at("decoder");
     m.decoder.frequencies_hz = d.at("frequencies_hz").get<std::vector<double>>();
-    m.decoder.n_harmonics = d.at("n_harmonics").get<int>();
+    m.decoder.n_harmonics = integer<int>(d.at("n_harmonics"), "n_harmonics");
     m.decoder.srate_hz = d.at("srate_hz").get<double>();
     m.decoder.window_s = d.at("window_s").get<double>();
     m.decoder.step_s = d.at("step_s").get<double>();
     m.decoder.latency_s = d.at("latency_s").get<double>();
     m.decoder.trial_s = d.at("trial_s").get<double>();
-    m.decoder.bandpass_order = d.at("bandpass").at("order").get<int>();
+    m.decoder.bandpass_order = integer<int>(d.at("bandpass").at("order"), "order");
     m.decoder.bandpass_low_hz = d.at("bandpass").at("low_hz").get<double>();
     m.decoder.bandpass_high_hz = d.at("bandpass").at("high_hz").get<double>();
     m.decoder.notch_hz = d.at("notch").at("hz").get<double>();
     m.decoder.notch_q = d.at("notch").at("q").get<double>();
     m.channel_names = d.at("channel_names").get<std::vector<std::string>>();
     const json& b = j.at("brightness");
-    m.n_components = b.at("K").get<int>();
+    m.n_components = integer<int>(b.at("K"), "K");
     m.sigma = b.at("sigma").get<double>();
     m.brightness_accuracy = b.at("accuracy").get<double>();
     const json& em = b.at("em");
     m.gmm.n_components = m.n_components;
     m.gmm.tol = em.at("tol").get<double>();
-    m.gmm.max_iter = em.at("max_iter").get<int>();
-    m.gmm.n_init = em.at("n_init").get<int>();
+    m.gmm.max_iter = integer<int>(em.at("max_iter"), "max_iter");
+    m.gmm.n_init = integer<int>(em.at("n_init"), "n_init");
     m.gmm.reg_covar = em.at("reg_covar").get<double>();
-    m.gmm.kmeans_max_iter = em.at("kmeans_max_iter").get<int>();
-    m.gmm.seed = em.at("seed").get<std::uint64_t>();
+    m.gmm.kmeans_max_iter = integer<int>(em.at("kmeans_max_iter"), "kmeans_max_iter");
+    m.gmm.seed = integer<std::uint64_t>(em.at("seed"), "seed");
     core::Standardiser s;
     s.mean = vector_from(b.at("standardiser").at("mean")).transpose();
     s.scale = vector_from(b.at("standardiser").at("scale")).transpose();
@@ -179,14 +191,14 @@ CalibrationModel model_from_json(const json& j) {
     m.v_cons_px_s = sp.at("v_cons_px_s").get<double>();
     (void)m.speed();  // validates σ and the speed range
     for (const auto& c : j.at("grid"))
-      m.grid.push_back({c.at("K").get<int>(), c.at("sigma").get<double>(), c.at("acc").get<double>()});
+      m.grid.push_back({integer<int>(c.at("K"), "K"), c.at("sigma").get<double>(), c.at("acc").get<double>()});
     const json& p = j.at("provenance");
     m.provenance.data_digest = p.at("data_digest").get<std::string>();
     m.provenance.created_utc = p.at("created_utc").get<std::string>();
     m.provenance.software_version = p.at("software_version").get<std::string>();
-    m.provenance.n_trials = p.at("n_trials").get<int>();
-    m.provenance.n_windows = p.at("n_windows").get<int>();
-    m.provenance.n_feature_windows = p.at("n_feature_windows").get<int>();
+    m.provenance.n_trials = integer<int>(p.at("n_trials"), "n_trials");
+    m.provenance.n_windows = integer<int>(p.at("n_windows"), "n_windows");
+    m.provenance.n_feature_windows = integer<int>(p.at("n_feature_windows"), "n_feature_windows");
     return m;
   } catch (const json::exception& e) {
     throw DataError("model_format", std::string("calibration model JSON: ") + e.what());

@@ -3,6 +3,7 @@
 #include <bit>
 #include <cmath>
 #include <fstream>
+#include <utility>
 #include <numeric>
 #include <string>
 
@@ -14,6 +15,18 @@
 namespace reach::calib {
 
 namespace {
+
+// A JSON integer that fits T. get<int>() of a float outside int's range is undefined behaviour,
+// and of 2.7 silently 2 (found by fuzz_recording); stored files only ever hold integers here.
+template <class T> T integer(const nlohmann::json& v, const char* name) {
+  if (v.is_number_unsigned()) {
+    if (const auto u = v.get<std::uint64_t>(); std::in_range<T>(u)) return static_cast<T>(u);
+  } else if (v.is_number_integer()) {
+    if (const auto s = v.get<std::int64_t>(); std::in_range<T>(s)) return static_cast<T>(s);
+  }
+  throw DataError("parse", std::string("calibration recording: ") + name + " must be an integer in range, got " + v.dump());
+}
+
 void check(const ProtocolParams& p) {
   require_within("n_blocks", p.n_blocks, 2, 100);
   require_within("n_stimuli", p.n_stimuli, 2, 64);
@@ -214,30 +227,31 @@ CalibrationRecording load_recording(const std::filesystem::path& path) {
   CalibrationRecording rec;
   try {
     const nlohmann::json j = nlohmann::json::parse(in);
-    if (j.at("format_version").get<int>() != 1)
+    if (integer<int>(j.at("format_version"), "format_version") != 1)
       throw DataError("model_format", meta.string() + ": format_version " + j.at("format_version").dump() + ", expected 1");
     rec.recording.srate_hz = j.at("srate_hz").get<double>();
     rec.recording.channel_names = j.at("channel_names").get<std::vector<std::string>>();
-    const auto n = j.at("n_samples").get<std::int64_t>();
+    const auto n = integer<std::int64_t>(j.at("n_samples"), "n_samples");
     const auto& pj = j.at("protocol");
-    rec.params = {pj.at("n_blocks").get<int>(), pj.at("n_stimuli").get<int>(), pj.at("cue_s").get<double>(),
+    rec.params = {integer<int>(pj.at("n_blocks"), "n_blocks"), integer<int>(pj.at("n_stimuli"), "n_stimuli"), pj.at("cue_s").get<double>(),
                   pj.at("flicker_s").get<double>(), pj.at("rest_s").get<double>(), pj.at("lead_in_s").get<double>(),
-                  pj.at("latency_s").get<double>(), pj.at("seed").get<std::uint64_t>()};
+                  pj.at("latency_s").get<double>(), integer<std::uint64_t>(pj.at("seed"), "seed")};
     for (const auto& t : j.at("trials"))
-      rec.trials.push_back({t.at("block").get<int>(), t.at("trial").get<int>(), t.at("stimulus").get<int>(),
+      rec.trials.push_back({integer<int>(t.at("block"), "block"), integer<int>(t.at("trial"), "trial"), integer<int>(t.at("stimulus"), "stimulus"),
                             t.at("cue_s").get<double>(), t.at("flicker_s").get<double>(), t.at("end_s").get<double>()});
     for (const auto& e : j.at("events"))
-      rec.recording.events.push_back({e.at("sample").get<std::int64_t>(), e.at("code").get<int>(),
-                                      e.at("duration_samples").get<std::int64_t>(), e.at("label").get<std::string>()});
+      rec.recording.events.push_back({integer<std::int64_t>(e.at("sample"), "sample"), integer<int>(e.at("code"), "code"),
+                                      integer<std::int64_t>(e.at("duration_samples"), "duration_samples"), e.at("label").get<std::string>()});
     const auto f32 = meta.parent_path() / j.at("samples_file").get<std::string>();
     const auto nc = static_cast<Eigen::Index>(rec.recording.channel_names.size());
     if (nc < 1 || n < 1) throw DataError("bad_shape", meta.string() + ": no channels or no samples");
     std::ifstream bin(f32, std::ios::binary | std::ios::ate);
     if (!bin) throw DataError("not_found", "calibration samples " + f32.string() + " not found");
     const auto bytes = static_cast<std::int64_t>(bin.tellg());
-    if (bytes != n * nc * 4)
-      throw DataError("truncated", f32.string() + ": expected " + std::to_string(n * nc * 4) + " bytes (" +
-                                       std::to_string(n) + " samples x " + std::to_string(nc) + " channels), found " +
+    // Compared by division: n × nc × 4 overflows int64 for a hostile n (found by fuzz_recording).
+    if (bytes % (nc * 4) != 0 || bytes / (nc * 4) != n)
+      throw DataError("truncated", f32.string() + ": expected 4 bytes x " + std::to_string(n) + " samples x " + std::to_string(nc) +
+                                       " channels, found " +
                                        std::to_string(bytes));
     Eigen::MatrixXf samples(nc, n);
     bin.seekg(0);

@@ -1,5 +1,7 @@
 #include "reach/eeg/biosig_reader.hpp"
 
+#include <algorithm>
+
 #include <biosig.h>
 #include <unistd.h>
 // biosig-dev.h defines isfinite() as a macro when <math.h> has not: it would break std::isfinite.
@@ -129,7 +131,15 @@ void precheck_header(const fs::path& path, std::uintmax_t file_size) {
   const bool edf = got >= 8 && std::memcmp(h, "0       ", 8) == 0;
   const bool bdf = got >= 8 && std::memcmp(h, "\xff" "BIOSEMI", 8) == 0;
   const bool gdf = got >= 5 && std::memcmp(h, "GDF ", 4) == 0 && (h[4] == '1' || h[4] == '2' || h[4] == '3');
-  if (!edf && !bdf && !gdf) return;
+  // Only the formats the readers promise reach libbiosig: its sniffing of anything else has
+  // crashed on 2 KiB of crafted bytes (a NULL FILE* fread in sopen), found by fuzz_biosig.
+  if (!edf && !bdf && !gdf) {
+    std::string magic;
+    for (std::size_t k = 0; k < std::min<std::size_t>(got, 8); ++k)
+      magic += (h[k] >= 32 && h[k] < 127) ? static_cast<char>(h[k]) : '.';
+    throw DataError("parse", path.string() + ": not a GDF, EDF or BDF file (it starts with '" + magic +
+                                 "'; GDF starts with 'GDF 1.', 'GDF 2.' or 'GDF 3.', EDF with '0' and 7 spaces, BDF with 0xFF 'BIOSEMI')");
+  }
   const std::string fmt = edf ? "EDF" : bdf ? "BDF" : "GDF";
   const std::string who = path.string() + " (" + fmt + ")";
   if (got < sizeof h)

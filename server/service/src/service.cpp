@@ -609,7 +609,7 @@ void Service::Impl::add_websockets() {
       const json m = json::parse(text);
       if (!m.is_object() || m.value("type", "") != "ping" || m.size() != 1)
         reply = {{"type", "error"}, {"code", "ws.not_applicable"}, {"message", "a calibration channel takes only pings"}, {"field", "type"}};
-    } catch (const json::parse_error&) {
+    } catch (const json::exception&) {
       reply = {{"type", "error"}, {"code", "request.malformed_json"}, {"message", "the message is not valid JSON"}, {"field", nullptr}};
     }
     c->send(reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), net::Priority::reliable);

@@ -669,7 +669,7 @@ void SessionManager::on_message(std::int64_t id, const std::shared_ptr<net::WsCo
   json msg;
   try {
     msg = json::parse(text);
-  } catch (const json::parse_error&) {
+  } catch (const json::exception&) {
     return send_error("request.malformed_json", "the message is not valid JSON", "");
   }
   try {

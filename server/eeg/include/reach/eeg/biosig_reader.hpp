@@ -1,5 +1,6 @@
 #pragma once
-// GDF / EDF / BDF (and the other formats libbiosig knows) with their events.
+// GDF / EDF / BDF (plain or gzip-compressed) with their events. Other files are refused before
+// libbiosig sees them: its format sniffing has crashed on crafted bytes.
 #include <filesystem>
 #include <string>
 
