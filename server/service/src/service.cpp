@@ -78,6 +78,25 @@ json mean_of(const std::vector<db::Trial>& trials, const std::string& key) {
   return n ? json(sum / n) : json(nullptr);
 }
 
+// A WebSocket's token (?token= or the subprotocol "bearer.<token>") and whether the client
+// offered the "reach.v1" subprotocol.
+std::pair<std::string, bool> ws_credentials(const net::Request& r) {
+  std::string token;
+  bool offered_v1 = false;
+  if (auto it = r.query.find("token"); it != r.query.end()) token = it->second;
+  if (auto proto = r.header("sec-websocket-protocol")) {
+    std::stringstream ss(*proto);
+    for (std::string item; std::getline(ss, item, ',');) {
+      const auto b = item.find_first_not_of(' ');
+      item = b == std::string::npos ? "" : item.substr(b);
+      while (!item.empty() && item.back() == ' ') item.pop_back();
+      if (item == "reach.v1") offered_v1 = true;
+      else if (item.rfind("bearer.", 0) == 0) token = item.substr(7);
+    }
+  }
+  return {token, offered_v1};
+}
+
 // A 201/202 answer with the Location of what it made (body["id"] under base).
 net::Response created_response(int status, const json& body, const std::string& base) {
   net::Response r = json_response(status, body);
@@ -544,19 +563,7 @@ void Service::Impl::add_websockets() {
       const bool known = kind == "session"       ? sessions->exists(id)
                          : kind == "experiment" ? experiments->exists(id)
                                                 : store->calibration(id).has_value();
-      std::string token;
-      bool offered_v1 = false;
-      if (auto it = r.query.find("token"); it != r.query.end()) token = it->second;
-      if (auto proto = r.header("sec-websocket-protocol")) {
-        std::stringstream ss(*proto);
-        for (std::string item; std::getline(ss, item, ',');) {
-          const auto b = item.find_first_not_of(' ');
-          item = b == std::string::npos ? "" : item.substr(b);
-          while (!item.empty() && item.back() == ' ') item.pop_back();
-          if (item == "reach.v1") offered_v1 = true;
-          else if (item.rfind("bearer.", 0) == 0) token = item.substr(7);
-        }
-      }
+      const auto [token, offered_v1] = ws_credentials(r);
       const std::string who = client_address(r);
       if (token.empty()) {
         a.refusal = net::error_response(401, "auth.missing_token", "a WebSocket needs ?token= or the subprotocol bearer.<token>");
@@ -624,19 +631,7 @@ void Service::Impl::add_websockets() {
   net::WsRoute eeg;
   eeg.on_upgrade = [this](const net::Request& r) {
     net::WsAccept a;
-    std::string token;
-    bool offered_v1 = false;
-    if (auto it = r.query.find("token"); it != r.query.end()) token = it->second;
-    if (auto proto = r.header("sec-websocket-protocol")) {
-      std::stringstream ss(*proto);
-      for (std::string item; std::getline(ss, item, ',');) {
-        const auto b = item.find_first_not_of(' ');
-        item = b == std::string::npos ? "" : item.substr(b);
-        while (!item.empty() && item.back() == ' ') item.pop_back();
-        if (item == "reach.v1") offered_v1 = true;
-        else if (item.rfind("bearer.", 0) == 0) token = item.substr(7);
-      }
-    }
+    const auto [token, offered_v1] = ws_credentials(r);
     const auto p = token.empty() ? std::nullopt : auth->verify(token);
     if (!p) {
       a.refusal = net::error_response(401, token.empty() ? "auth.missing_token" : "auth.invalid_token",
