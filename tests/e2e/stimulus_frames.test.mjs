@@ -112,17 +112,42 @@ test("stimulus frame log: dominant frequency and peak luminance of all 8 stimuli
 test("a display too slow for the 12 Hz stimulus gets an on-screen warning", async () => {
   const problems = [];
   const page = watch(await browser.newPage({ viewport: { width: 1600, height: 900 } }), "stimulus-slow", problems);
-  // CPU throttling makes every frame late: to the page this is a display of about 10 Hz.
+  // CPU throttling makes every frame late: to the page this is a slow display. How slow depends
+  // on the machine, so throttle harder until the measured rate is below 2 x 12 Hz; on the way
+  // the page may pass through the "fewer than 4 frames per period" band (24-48 Hz), whose
+  // warning is checked too when it is seen.
   const cdp = await page.context().newCDPSession(page);
   await page.goto(`${server.url}/stimulus`);
-  await cdp.send("Emulation.setCPUThrottlingRate", { rate: 40 });
-  await page.waitForSelector("[data-testid=refresh-warning]:visible", { timeout: 20000 });
-  const r = await page.evaluate(() => window.__reachFrameLog.refreshHz);
-  assert.ok(r < 24, `measured ${r} Hz`);
-  assert.match(await page.textContent("[data-testid=refresh-warning]"), /below twice the highest stimulus frequency \(12 Hz\)/);
+  const readWarning = () =>
+    page.evaluate(() => {
+      const el = document.querySelector("[data-testid=refresh-warning]");
+      return { hz: window.__reachFrameLog.refreshHz, visible: !!el && !el.hidden, text: el ? el.textContent : "" };
+    });
+  let seen = null;
+  for (const rate of [40, 80, 160]) {
+    await cdp.send("Emulation.setCPUThrottlingRate", { rate });
+    const deadline = Date.now() + 15000;
+    while (Date.now() < deadline) {
+      const w = await readWarning();
+      // The warning is rewritten about once a second from the rate measured then: judge the
+      // text by the rate it states, and check that rate against the page's own measurement.
+      const m = w.visible ? /refresh ([0-9.]+) Hz/.exec(w.text) : null;
+      if (m) {
+        const hz = Number(m[1]);
+        assert.ok(Math.abs(hz - w.hz) < 0.5 * w.hz + 1, `warning says ${hz} Hz, page measures ${w.hz} Hz`);
+        if (hz < 24) { seen = { ...w, hz }; break; }
+        assert.ok(hz < 48, `a warning at ${hz} Hz: ${w.text}`);
+        assert.match(w.text, /fewer than 4 frames per period at 12 Hz/, `at ${hz} Hz`);
+      }
+      await sleep(250);
+    }
+    if (seen) break;
+  }
+  assert.ok(seen, "CPU throttling up to 160x never brought the measured refresh rate below 24 Hz");
+  assert.match(seen.text, /below twice the highest stimulus frequency \(12 Hz\)/, `at ${seen.hz} Hz`);
   await cdp.send("Emulation.setCPUThrottlingRate", { rate: 1 });
+  console.log(`# slow display: warning at ${seen.hz.toFixed(1)} Hz`);
   console.log(`# screenshot ${await shot(page, "stimulus-slow-display-warning")}`);
   await page.close();
   assert.deepEqual(problems, [], problems.join("\n"));
 });
-
