@@ -10,6 +10,12 @@ for comparison with bench/bench_core.cpp (BM_DecisionStep). Same arithmetic, sam
     product with the precomputed reference Q's, numpy.linalg.svd per frequency;
   * the mean PSD (one-sided periodogram) at the winning frequency.
 
+A second version does what the C++ decoder does since it became incremental, at numpy's best
+(one block per step, batched linear algebra): the sums X·Y_absᵀ, X·Xᵀ, Σx of each new 0.5 s
+block with references in absolute time, the window's sums by adding the last two blocks, a
+rotation to the window's own time frame, the Cholesky of the covariance and the largest singular
+value per frequency. The figure the C++ is compared with is the faster of the two.
+
 Run with Debian's /usr/bin/python3 (numpy 1.24, scipy 1.10). Prints 'name: value unit' lines.
 """
 import argparse
@@ -94,6 +100,65 @@ class OnlineDecoder:
         return best, rho, alpha
 
 
+class IncrementalDecoder(OnlineDecoder):
+    """The block-sums decision step (bench/bench_core.cpp's arithmetic) in numpy."""
+
+    def __init__(self, fs=FS, n_channels=N_CHANNELS, window=WINDOW, block=CHUNK):
+        super().__init__(fs, n_channels, window)
+        self.block = block
+        self.n_blocks = window // block
+        # y(τ) of one block, (2H·F, block), rows sin, cos per (frequency, harmonic).
+        tau = np.arange(block) / fs
+        self.omega = np.array([2 * np.pi * h * f / fs for f in FREQS for h in range(1, N_HARMONICS + 1)])
+        ph = np.outer(self.omega, np.arange(block))
+        self.y_block = np.empty((2 * len(self.omega), block))
+        self.y_block[0::2], self.y_block[1::2] = np.sin(ph), np.cos(ph)
+        del tau
+        t = np.arange(window) / fs
+        ys, whiten = [], []
+        for f in FREQS:
+            y = np.vstack([fn(2 * np.pi * h * f * t) for h in range(1, N_HARMONICS + 1) for fn in (np.sin, np.cos)])
+            _, r = np.linalg.qr((y - y.mean(axis=1, keepdims=True)).T)
+            ys.append(y.sum(axis=1))
+            whiten.append(np.linalg.inv(r))
+        self.y_sums = np.concatenate(ys)            # Σ_τ y(τ) over one window
+        self.whiten = np.stack(whiten)              # (F, 2H, 2H): R⁻¹ of each centred reference
+        self.blocks = []                            # (xy_abs, xx, xsum) of the latest blocks
+
+    def rotation(self, t0):
+        th = self.omega * t0
+        return np.cos(th), np.sin(th)
+
+    def push(self, chunk):
+        start = self.seen
+        super().push(chunk)
+        x = self.ring[:, (start + np.arange(chunk.shape[1])) % self.window]  # the filtered chunk
+        p = x @ self.y_block.T                       # block frame, (C, 2K)
+        c, s = self.rotation(start)
+        xy = np.empty_like(p)
+        xy[:, 0::2] = c * p[:, 0::2] + s * p[:, 1::2]
+        xy[:, 1::2] = c * p[:, 1::2] - s * p[:, 0::2]
+        self.blocks = (self.blocks + [(xy, x @ x.T, x.sum(axis=1))])[-self.n_blocks:]
+
+    def decide(self):
+        xy = sum(b[0] for b in self.blocks)
+        xx = sum(b[1] for b in self.blocks)
+        xs = sum(b[2] for b in self.blocks)
+        c, s = self.rotation(self.seen - self.window)
+        b = np.empty_like(xy)
+        b[:, 0::2] = c * xy[:, 0::2] - s * xy[:, 1::2]
+        b[:, 1::2] = s * xy[:, 0::2] + c * xy[:, 1::2]
+        b -= np.outer(xs / self.window, self.y_sums)
+        l = np.linalg.cholesky(xx - np.outer(xs, xs) / self.window)
+        m = np.linalg.solve(l, b)                     # L⁻¹ X_c Y_cᵀ, (C, 2K)
+        m = m.reshape(m.shape[0], len(FREQS), self.width).transpose(1, 0, 2) @ self.whiten
+        rho = np.minimum(1.0, np.linalg.svd(m, compute_uv=False)[:, 0])
+        best = int(np.argmax(rho))
+        j = best * self.width
+        alpha = 2.0 * np.mean(xy[:, j] ** 2 + xy[:, j + 1] ** 2) / (self.fs * self.window)
+        return best, rho, alpha
+
+
 def median_us(fn, iterations, warmup):
     for _ in range(warmup):
         fn()
@@ -146,6 +211,24 @@ def main():
         return [np.linalg.svd(m[:, i * dec.width:(i + 1) * dec.width], compute_uv=False)[0] for i in range(len(FREQS))]
 
     results["cca_correlations_numpy_median"] = median_us(cca_only, args.iterations, args.warmup)
+
+    # The incremental version: checked against the QR version on the same stream, then timed.
+    inc, ref = IncrementalDecoder(), OnlineDecoder()
+    for i in range(8):
+        inc.push(chunks[i])
+        ref.push(chunks[i])
+        if ref.seen >= ref.window:
+            (b1, r1, a1), (b2, r2, a2) = inc.decide(), ref.decide()
+            if b1 != b2 or np.max(np.abs(r1 - r2)) > 1e-10 or abs(a1 - a2) > 1e-10 * abs(a2):
+                print(f"bench_numpy: incremental decoder disagrees with the QR one: {r1} vs {r2}", file=sys.stderr)
+                return 1
+    state["next"] = 8
+
+    def step_sums():
+        inc.push(next_chunk())
+        return inc.decide()
+
+    results["decision_step_numpy_sums_median"] = median_us(step_sums, args.iterations, args.warmup)
 
     for name, value in results.items():
         print(f"{name}: {value:.1f} us")

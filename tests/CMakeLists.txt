@@ -33,6 +33,7 @@ endforeach()
 reach_test(test_core
   SOURCES unit/test_errors.cpp unit/test_filter.cpp unit/test_cca.cpp unit/test_psd.cpp
           unit/test_itr.cpp unit/test_decoders.cpp unit/test_online.cpp unit/test_golden.cpp
+          unit/test_cca_sums.cpp
   LIBS reach_core nlohmann_json::nlohmann_json
   LABELS unit)
 
@@ -44,6 +45,10 @@ reach_test(test_eeg
 reach_test(test_exo_data
   SOURCES integration/test_exo_data.cpp
   LIBS reach_eeg
+  LABELS "integration;needs_data")
+reach_test(test_online_exo
+  SOURCES integration/test_online_exo.cpp
+  LIBS reach_eeg reach_core
   LABELS "integration;needs_data")
 
 # --- offline evaluation on the real data set ---

@@ -11,6 +11,9 @@ add_library(reach_core
   src/gmm.cpp
   src/brightness.cpp
   src/velocity.cpp
+  src/kernels.cpp
 )
+# Both clones of the kernels must round alike: no fused multiply-add contraction.
+set_source_files_properties(src/kernels.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi")
 target_include_directories(reach_core PUBLIC include)
 target_link_libraries(reach_core PUBLIC Eigen3::Eigen)

@@ -205,14 +205,16 @@ TEST(FeatureExtraction, WindowsStartAfterTheLatencyAndUseTheTrueFrequency) {
   const FeatureSet fs = extract_features(trials, {stimulus_index(2, false)}, {0}, p);  // 9 Hz, high
   ASSERT_EQ(fs.windows.size(), 13u);
   // The same numbers by hand: zero-phase filtering, window k from sample round((0.14 + 0.5k)·512).
+  // Training scores windows from shared block sums (Gram matrices), the hand-made reference from
+  // each window's QR: the two agree to rounding, not bit for bit.
   OnlineDecoderParams op;
   const Eigen::MatrixXd filtered = sosfiltfilt(online_preprocessing(op), trials[0]);
   const CcaReferenceSet refs(p.frequencies_hz, 5, 512, 512.0);
   for (int k = 0; k < 13; ++k) {
     const Eigen::MatrixXd w = filtered.middleCols(std::lround((0.14 + 0.5 * k) * 512.0), 512);
     const auto& f = fs.windows[static_cast<std::size_t>(k)];
-    EXPECT_EQ(f.rho, refs.correlations(w)(2)) << "window " << k;
-    EXPECT_EQ(f.alpha, refs.mean_psd(w, 2)) << "window " << k;
+    EXPECT_NEAR(f.rho, refs.correlations(w)(2), 1e-12) << "window " << k;
+    EXPECT_NEAR(f.alpha, refs.mean_psd(w, 2), 1e-12 * refs.mean_psd(w, 2)) << "window " << k;
     EXPECT_EQ(f.predicted, 2);
     EXPECT_TRUE(f.high);
     EXPECT_DOUBLE_EQ(f.start_s, 0.5 * k);

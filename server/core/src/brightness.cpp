@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <set>
 #include <string>
 
@@ -247,14 +248,22 @@ FeatureSet extract_features(const std::vector<Eigen::MatrixXd>& trials, const st
 
   FeatureSet out;
   Eigen::MatrixXd window(n_channels, win_n);
+  Eigen::MatrixXd padded;  // one buffer for every trial's filtering (fresh pages cost more than the filter)
   for (std::size_t t = 0; t < trials.size(); ++t) {
-    const Eigen::MatrixXd filtered = sosfiltfilt(sos, trials[t]);
+    const int edge = sosfiltfilt_padded(sos, trials[t], padded);
+    const auto filtered = padded.middleCols(edge, trials[t].cols());
     const int n_win = windows_per_trial(static_cast<int>(trials[t].cols()), p);
     const int cls = stimulus_class(stimulus_indices[t]);
+    // The windows overlap: score them from shared block sums, aligned to the first window.
+    const Eigen::Index first = std::lround(p.latency_s * p.srate_hz);
+    const CcaSegmentSums segment(refs, padded, edge + first);
     for (int k = 0; k < n_win; ++k) {
       const double start_s = k * p.step_s;
-      window = filtered.middleCols(std::lround((p.latency_s + start_s) * p.srate_hz), win_n);
-      const Eigen::VectorXd rho = refs.correlations(window);
+      const Eigen::Index from = std::lround((p.latency_s + start_s) * p.srate_hz);
+      const CcaSums sums = segment.window(edge + from, win_n);  // time: the sample index in `padded`
+      std::optional<Eigen::VectorXd> fast = refs.correlations(sums, static_cast<long>(edge + from));
+      if (!fast) window = filtered.middleCols(from, win_n);  // ill-conditioned: the QR of the samples
+      const Eigen::VectorXd rho = fast ? std::move(*fast) : refs.correlations(window);
       WindowFeature w;
       w.trial = static_cast<int>(t);
       w.block = blocks[t];
@@ -265,7 +274,7 @@ FeatureSet extract_features(const std::vector<Eigen::MatrixXd>& trials, const st
       w.predicted = static_cast<int>(pred);
       w.start_s = start_s;
       w.rho = rho(cls);
-      w.alpha = refs.mean_psd(window, cls);
+      w.alpha = refs.mean_psd(sums, cls);
       out.windows.push_back(w);
     }
   }

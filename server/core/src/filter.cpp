@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "reach/core/errors.hpp"
+#include "kernels.hpp"
 
 namespace reach::core {
 namespace {
@@ -310,25 +311,9 @@ std::complex<double> frequency_response(const Sos& sos, double f_hz, double srat
 namespace {
 // Direct form II transposed over all channels; z: (n_channels, 2 × n_sections).
 void run_sections(const Sos& sos, Eigen::MatrixXd& z, const Eigen::MatrixXd& in, Eigen::MatrixXd& out) {
-  const Eigen::Index nc = in.rows(), ns = in.cols();
   out = in;
-  for (std::size_t k = 0; k < sos.size(); ++k) {
-    const Biquad s = sos[k];
-    double* z0 = z.col(2 * static_cast<Eigen::Index>(k)).data();
-    double* z1 = z.col(2 * static_cast<Eigen::Index>(k) + 1).data();
-    for (Eigen::Index t = 0; t < ns; ++t) {
-      double* col = out.col(t).data();
-      for (Eigen::Index c = 0; c < nc; ++c) {
-        const double x = col[c];
-        const double y = s.b0 * x + z0[c];
-        z0[c] = s.b1 * x - s.a1 * y + z1[c];
-        z1[c] = s.b2 * x - s.a2 * y;
-        col[c] = y;
-      }
-    }
-  }
+  kernels::run_sections(sos, z.data(), out.data(), in.rows(), in.cols(), in.rows());
 }
-
 
 // Initial state for each channel: zi · x0 (steady state of a constant input x0).
 Eigen::MatrixXd initial_state(const Eigen::MatrixX2d& zi, const Eigen::VectorXd& x0) {
@@ -374,7 +359,7 @@ int default_padlen(const Sos& sos) {
   return 3 * ntaps;
 }
 
-Eigen::MatrixXd sosfiltfilt(const Sos& sos, const Eigen::MatrixXd& x, int padlen) {
+int sosfiltfilt_padded(const Sos& sos, const Eigen::MatrixXd& x, Eigen::MatrixXd& ext, int padlen) {
   check_sos(sos);
   check_finite("x", x);
   const Eigen::Index n = x.cols();
@@ -382,22 +367,29 @@ Eigen::MatrixXd sosfiltfilt(const Sos& sos, const Eigen::MatrixXd& x, int padlen
   if (n <= edge)
     throw InvalidArgument("x.n_samples", std::to_string(n),
                           "> padlen = " + std::to_string(edge) + " (the filter's edge padding)");
-  // Odd extension: 2·x[0] − x[edge..1] | x | 2·x[-1] − x[-2..-edge-1].
-  Eigen::MatrixXd ext(x.rows(), n + 2 * edge);
+  // Odd extension: 2·x[0] − x[edge..1] | x | 2·x[-1] − x[-2..-edge-1]. resize() keeps the
+  // storage when the shape is unchanged, so a caller looping over equal trials allocates once.
+  ext.resize(x.rows(), n + 2 * edge);
   for (int i = 0; i < edge; ++i) {
     ext.col(i) = 2.0 * x.col(0) - x.col(edge - i);
     ext.col(edge + n + i) = 2.0 * x.col(n - 1) - x.col(n - 2 - i);
   }
   ext.middleCols(edge, n) = x;
-
+  // Forward, then backward, both in place (no reversed copies: the backward pass walks the
+  // columns from the last one).
   const Eigen::MatrixX2d zi = sosfilt_zi(sos);
+  const Eigen::Index nc = ext.rows(), m = ext.cols();
   Eigen::MatrixXd z = initial_state(zi, ext.col(0));
-  Eigen::MatrixXd y;
-  run_sections(sos, z, ext, y);
-  Eigen::MatrixXd rev = y.rowwise().reverse();
-  z = initial_state(zi, rev.col(0));
-  run_sections(sos, z, rev, y);
-  return y.rowwise().reverse().middleCols(edge, n);
+  kernels::run_sections(sos, z.data(), ext.data(), nc, m, nc);
+  z = initial_state(zi, ext.col(m - 1));
+  kernels::run_sections(sos, z.data(), ext.data() + (m - 1) * nc, nc, m, -nc);
+  return edge;
+}
+
+Eigen::MatrixXd sosfiltfilt(const Sos& sos, const Eigen::MatrixXd& x, int padlen) {
+  Eigen::MatrixXd ext;
+  const int edge = sosfiltfilt_padded(sos, x, ext, padlen);
+  return ext.middleCols(edge, x.cols());
 }
 
 StreamingFilter::StreamingFilter(Sos sos, int n_channels) : sos_(std::move(sos)), n_channels_(n_channels) {

@@ -1,5 +1,6 @@
 #include "reach/core/online.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -42,45 +43,107 @@ OnlineDecoder::OnlineDecoder(OnlineDecoderParams params)
       refs_(params_.frequencies_hz, params_.n_harmonics, static_cast<int>(window_samples_of(params_)), params_.srate_hz),
       window_n_(window_samples_of(params_)),
       ring_(Eigen::MatrixXd::Zero(params_.n_channels, window_n_)),
+      block_sums_(static_cast<std::size_t>(window_n_ / kBlock + 2)),
+      block_id_(block_sums_.size(), -1),
       window_(params_.n_channels, window_n_) {}
 
 void OnlineDecoder::reset() {
   filter_.reset();
   ring_.setZero();
-  head_ = 0;
   seen_ = 0;
+  std::fill(block_id_.begin(), block_id_.end(), -1);
+}
+
+void OnlineDecoder::add_span(std::int64_t from, std::int64_t to, CcaSums& sums) const {
+  // [from, to) lies in the ring; it wraps at most once.
+  while (from < to) {
+    const Eigen::Index col = static_cast<Eigen::Index>(from % window_n_);
+    const Eigen::Index len = static_cast<Eigen::Index>(std::min<std::int64_t>(to - from, window_n_ - col));
+    refs_.accumulate(ring_.middleCols(col, len), static_cast<long>(from), sums);
+    from += len;
+  }
 }
 
 void OnlineDecoder::push(const Eigen::MatrixXd& chunk) {
   if (chunk.rows() != params_.n_channels)
     throw InvalidArgument("chunk.n_channels", std::to_string(chunk.rows()), std::to_string(params_.n_channels));
   if (chunk.cols() == 0) return;
-  if (!chunk.allFinite()) throw InvalidArgument("chunk", "non-finite samples (NaN or inf)", "finite samples");
-  if (seen_ == 0) filter_.prime(chunk.col(0));
+  // The filter refuses a chunk with NaN/inf before touching its state (one check, not two);
+  // the prime only needs its first sample checked here, under the chunk's name.
+  if (seen_ == 0) {
+    if (!chunk.col(0).allFinite()) throw InvalidArgument("chunk", "non-finite samples (NaN or inf)", "finite samples");
+    filter_.prime(chunk.col(0));
+  }
   filter_.process(chunk, filtered_);
-  // Keep only the newest window_n samples of the chunk.
-  Eigen::Index n = filtered_.cols(), from = 0;
-  if (n > window_n_) from = n - window_n_, n = window_n_;
-  const Eigen::Index first = std::min(n, window_n_ - head_);
-  ring_.middleCols(head_, first) = filtered_.middleCols(from, first);
-  if (n > first) ring_.leftCols(n - first) = filtered_.middleCols(from + first, n - first);
-  head_ = (head_ + n) % window_n_;
-  seen_ += chunk.cols();
+  // Keep only the newest window_n samples of the chunk, each at column (stream index mod window_n).
+  const std::int64_t end = seen_ + chunk.cols();
+  const Eigen::Index keep = std::min<Eigen::Index>(chunk.cols(), window_n_);
+  for (std::int64_t t = end - keep; t < end;) {
+    const Eigen::Index col = static_cast<Eigen::Index>(t % window_n_);
+    const Eigen::Index len = static_cast<Eigen::Index>(std::min<std::int64_t>(end - t, window_n_ - col));
+    ring_.middleCols(col, len) = filtered_.middleCols(static_cast<Eigen::Index>(t - seen_), len);
+    t += len;
+  }
+  // The sums of every block completed by this chunk whose samples are still in the ring.
+  const auto n_slots = static_cast<std::int64_t>(block_sums_.size());
+  for (std::int64_t k = std::max(seen_ / kBlock, (end - keep + kBlock - 1) / kBlock); (k + 1) * kBlock <= end; ++k) {
+    const auto slot = static_cast<std::size_t>(k % n_slots);
+    CcaSums& sums = block_sums_[slot];
+    sums.reset(params_.n_channels, n_refs());
+    add_span(k * kBlock, (k + 1) * kBlock, sums);
+    block_id_[slot] = k;
+  }
+  seen_ = end;
+}
+
+CcaSums OnlineDecoder::window_sums() const {
+  const std::int64_t from = seen_ - window_n_, to = seen_;
+  const std::int64_t first_block = (from + kBlock - 1) / kBlock, end_block = to / kBlock;
+  CcaSums sums;
+  sums.reset(params_.n_channels, n_refs());
+  if (first_block >= end_block) {  // a window shorter than two blocks
+    add_span(from, to, sums);
+    return sums;
+  }
+  add_span(from, first_block * kBlock, sums);
+  const auto n_slots = static_cast<std::int64_t>(block_sums_.size());
+  for (std::int64_t k = first_block; k < end_block; ++k) {
+    const auto slot = static_cast<std::size_t>(k % n_slots);
+    if (block_id_[slot] == k)
+      sums += block_sums_[slot];
+    else
+      add_span(k * kBlock, (k + 1) * kBlock, sums);
+  }
+  add_span(end_block * kBlock, to, sums);
+  return sums;
 }
 
 Decision OnlineDecoder::decide() const {
   if (!ready())
     throw Error("core.not_ready", "online decoder has " + std::to_string(seen_) + " samples, needs a window of " +
                                       std::to_string(window_n_));
-  const Eigen::Index tail = window_n_ - head_;  // oldest samples start at head_
-  window_.leftCols(tail) = ring_.rightCols(tail);
-  window_.rightCols(head_) = ring_.leftCols(head_);
+  const std::int64_t start = seen_ - window_n_;
   Decision d;
-  d.rho = refs_.correlations(window_);
-  Eigen::Index best = 0;
-  d.rho.maxCoeff(&best);
-  d.class_index = static_cast<int>(best);
-  d.alpha = refs_.mean_psd(window_, d.class_index);
+  const CcaSums sums = window_sums();
+  if (auto rho = refs_.correlations(sums, static_cast<long>(start))) {
+    ++from_sums_;
+    d.rho = std::move(*rho);
+    Eigen::Index best = 0;
+    d.rho.maxCoeff(&best);
+    d.class_index = static_cast<int>(best);
+    d.alpha = refs_.mean_psd(sums, d.class_index);
+  } else {
+    ++from_samples_;
+    const Eigen::Index head = static_cast<Eigen::Index>(start % window_n_);  // oldest sample's column
+    const Eigen::Index tail = window_n_ - head;
+    window_.leftCols(tail) = ring_.rightCols(tail);
+    window_.rightCols(head) = ring_.leftCols(head);
+    d.rho = refs_.correlations(window_);
+    Eigen::Index best = 0;
+    d.rho.maxCoeff(&best);
+    d.class_index = static_cast<int>(best);
+    d.alpha = refs_.mean_psd(window_, d.class_index);
+  }
   d.end_sample = seen_;
   return d;
 }

@@ -58,6 +58,11 @@ int default_padlen(const Sos& sos);
 // Requires n_samples > padlen.
 Eigen::MatrixXd sosfiltfilt(const Sos& sos, const Eigen::MatrixXd& x, int padlen = -1);
 
+// sosfiltfilt without the final copy, for loops over many trials: filters x into `padded`
+// (its storage reused when the shape repeats) and returns the edge padding e; the result is
+// padded.middleCols(e, x.cols()).
+int sosfiltfilt_padded(const Sos& sos, const Eigen::MatrixXd& x, Eigen::MatrixXd& padded, int padlen = -1);
+
 // Causal filter that carries its state between chunks, for the online path: filtering a
 // stream in chunks gives exactly the output of filtering it in one piece.
 class StreamingFilter {

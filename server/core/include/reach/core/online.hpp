@@ -49,16 +49,32 @@ public:
   const OnlineDecoderParams& params() const { return params_; }
   void reset();
 
+  // Windows scored from block sums (CcaReferenceSet::correlations(sums)), and windows that
+  // fell back to the QR of their samples (ill-conditioned EEG), since construction.
+  std::int64_t windows_from_sums() const { return from_sums_; }
+  std::int64_t windows_from_samples() const { return from_samples_; }
+
 private:
+  static constexpr Eigen::Index kBlock = CcaReferenceSet::kBlockSamples;
+
+  // The window's sums: the cached sums of its whole blocks and the partial blocks at its ends.
+  CcaSums window_sums() const;
+  void add_span(std::int64_t from, std::int64_t to, CcaSums& sums) const;  // from the ring
+  Eigen::Index n_refs() const { return static_cast<Eigen::Index>(params_.frequencies_hz.size()) * 2 * params_.n_harmonics; }
+
   OnlineDecoderParams params_;
   StreamingFilter filter_;
   CcaReferenceSet refs_;
   Eigen::Index window_n_;
-  Eigen::MatrixXd ring_;        // (n_channels, window_n) filtered samples, circular
-  Eigen::Index head_ = 0;       // next column to write
+  Eigen::MatrixXd ring_;        // (n_channels, window_n) filtered samples; sample s at column s mod window_n
   std::int64_t seen_ = 0;
   Eigen::MatrixXd filtered_;    // scratch for one chunk
-  mutable Eigen::MatrixXd window_;  // scratch: the latest window in time order
+  // Sums of the stream's blocks [k·kBlock, (k+1)·kBlock) still in the ring: block k in slot
+  // k mod size, block_id_ says which block a slot holds (−1: none).
+  std::vector<CcaSums> block_sums_;
+  std::vector<std::int64_t> block_id_;
+  mutable Eigen::MatrixXd window_;  // scratch: the latest window in time order (fallback path)
+  mutable std::int64_t from_sums_ = 0, from_samples_ = 0;
 };
 
 Sos online_preprocessing(const OnlineDecoderParams& params);
