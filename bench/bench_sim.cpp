@@ -1,5 +1,5 @@
 // One simulated UR5 following a session-like command stream (a new speedl every 0.5 s, turning by
-// 90 degrees each time), 500 Hz physics with the controller on every physics step.
+// 90 degrees each time), 500 Hz physics, the speedl controller at 125 Hz (every 4th step).
 // Counters: realtime_x = simulated seconds per second of this thread's CPU time (one core);
 // realtime_x_wall = the same per wall-clock second (lower when the machine is shared).
 #include <ctime>

@@ -70,6 +70,29 @@ Vector6d Kinematics::holding_torques(const ChainFrames& f, const Eigen::Vector3d
   return tau;
 }
 
+Matrix6d Kinematics::mass_matrix(const ChainFrames& f) const {
+  // M = sum over links k of m_k Jv_k^T Jv_k + Jw_k^T I_k Jw_k (COM Jacobians; joints i <= k move k).
+  Matrix6d M = Matrix6d::Zero();
+  for (int k = 0; k < kNumJoints; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    const LinkSpec& l = model_.links[uk];
+    const Eigen::Matrix3d& R = f.link[uk].linear();
+    const Eigen::Vector3d c = f.link[uk] * l.com_m;
+    const Eigen::Matrix3d I = R * l.inertia_kgm2 * R.transpose();
+    Eigen::Matrix<double, 3, kNumJoints> Jv, Iw;
+    for (int i = 0; i <= k; ++i) {
+      const auto ui = static_cast<std::size_t>(i);
+      Jv.col(i) = f.axis[ui].cross(c - f.link[ui].translation());
+      Iw.col(i) = I * f.axis[ui];
+    }
+    for (int i = 0; i <= k; ++i)
+      for (int j = i; j <= k; ++j)
+        M(i, j) += l.mass_kg * Jv.col(i).dot(Jv.col(j)) + f.axis[static_cast<std::size_t>(i)].dot(Iw.col(j));
+  }
+  M.triangularView<Eigen::StrictlyLower>() = M.transpose();
+  return M;
+}
+
 double smallest_singular_value(const Matrix6d& J) {
   const Matrix6d JJt = J * J.transpose();
   Eigen::SelfAdjointEigenSolver<Matrix6d> es(JJt, Eigen::EigenvaluesOnly);

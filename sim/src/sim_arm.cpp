@@ -1,6 +1,7 @@
 // The simulated UR5: Bullet btMultiBody world + Cartesian velocity controller (speedl semantics).
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -68,6 +69,162 @@ constexpr double kAtLimit_rad = 0.01;
 
 double tilt_of(const Eigen::Matrix3d& r) { return std::acos(std::clamp(-r(2, 2), -1.0, 1.0)); }
 
+// btMultiBodyDynamicsWorld without its per-step multibody transform prediction: that only fills
+// the link colliders' interpolation transforms, which nothing reads in a world of multibodies and
+// static objects (continuous collision is for btRigidBody). Checked: a chain falling onto a box
+// follows a bit-identical trajectory through ~9900 contact points with and without it.
+class ArmWorld final : public btMultiBodyDynamicsWorld {
+public:
+  using btMultiBodyDynamicsWorld::btMultiBodyDynamicsWorld;
+
+protected:
+  void predictUnconstraintMotion(btScalar dt) override { btDiscreteDynamicsWorld::predictUnconstraintMotion(dt); }
+};
+
+// Inverse of a symmetric positive definite 6x6 matrix by Cholesky, A^-1 = L^-T L^-1 (fixed-size
+// loops: Eigen's llt().solve(Identity) takes its dynamic-size path here and costs 3x as much).
+Matrix6d spd_inverse(const Matrix6d& a) {
+  constexpr int n = kNumJoints;
+  Matrix6d l = Matrix6d::Zero();
+  for (int j = 0; j < n; ++j) {
+    double d = a(j, j);
+    for (int k = 0; k < j; ++k) d -= l(j, k) * l(j, k);
+    l(j, j) = std::sqrt(d);
+    for (int i = j + 1; i < n; ++i) {
+      double s = a(i, j);
+      for (int k = 0; k < j; ++k) s -= l(i, k) * l(j, k);
+      l(i, j) = s / l(j, j);
+    }
+  }
+  Matrix6d li = Matrix6d::Zero();  // L^-1, lower triangular
+  for (int j = 0; j < n; ++j) {
+    li(j, j) = 1.0 / l(j, j);
+    for (int i = j + 1; i < n; ++i) {
+      double s = 0.0;
+      for (int k = j; k < i; ++k) s -= l(i, k) * li(k, j);
+      li(i, j) = s / l(i, i);
+    }
+  }
+  Matrix6d inv;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j <= i; ++j) {
+      double s = 0.0;
+      for (int k = i; k < n; ++k) s += li(k, i) * li(k, j);
+      inv(i, j) = inv(j, i) = s;
+    }
+  return inv;
+}
+
+// The arm's joint-space inverse inertia M(q)^-1 at the configuration q_rad it was computed for:
+// the velocity response of every joint to a unit impulse on joint i is its column i.
+struct JointResponse {
+  Vector6d q_rad = Vector6d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Matrix6d m_inv = Matrix6d::Zero();
+};
+
+// btMultiBodyJointMotor with the same row (velocity target, kd = 1, |impulse| <= effort x step),
+// set up more cheaply:
+//  - attached to body A only: Bullet's motor names the multibody twice (B = the parent link, with
+//    an all-zero Jacobian), which costs a second articulated-body pass per row for a response
+//    that is exactly zero;
+//  - the row's response (Bullet: one articulated-body pass per row, 6 per step) is column i of
+//    M(q)^-1, computed once per step for all six motors from the URDF model (JointResponse).
+//    Used only when it was computed for the body's current q; otherwise Bullet's own fill.
+// Checked field by field against Bullet's fillMultiBodyConstraint over 20000 steps: identical
+// except the response, which agrees to 1e-14 relative (rounding); the arm's q over 40 s of
+// motion is bit-identical at every 0.5 s sample, qd within 5e-17 rad/s, motor torques 5e-14 Nm.
+class JointVelocityMotor final : public btMultiBodyJointMotor {
+public:
+  JointVelocityMotor(btMultiBody* body, int link, btScalar max_impulse, const JointResponse* response)
+      : btMultiBodyJointMotor(body, link, 0.0, max_impulse), response_(response) {
+    m_bodyB = nullptr;
+    m_linkB = -1;
+  }
+  int getIslandIdB() const override { return getIslandIdA(); }
+  void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
+                            const btContactSolverInfo& info) override {
+    if (m_numDofsFinalized != m_jacSizeBoth) finalizeMultiDof();
+    if (m_numDofsFinalized != m_jacSizeBoth || m_maxAppliedImpulse == 0.0) return;
+    btMultiBodySolverConstraint& row = rows.expandNonInitializing();
+    // No second multibody: the solver sees the fixed solver body (never moves) on side B.
+    row.m_solverBodyIdA = data.m_fixedBodyId;
+    row.m_solverBodyIdB = data.m_fixedBodyId;
+    row.m_angularComponentA.setZero();
+    row.m_angularComponentB.setZero();
+    const btScalar q = m_bodyA->getJointPosMultiDof(m_linkA)[0];
+    const btScalar qd = m_bodyA->getJointVelMultiDof(m_linkA)[0];
+    const btScalar pos_term = m_erp * (m_desiredPosition - q) / info.m_timeStep;
+    const btScalar rhs = btClamped(m_kp * pos_term + qd + m_kd * (m_desiredVelocity - qd), -m_rhsClamp, m_rhsClamp);
+    if (response_current()) fill_row(row, data, rhs);
+    else {
+      const btVector3 zero(0, 0, 0);
+      fillMultiBodyConstraint(row, data, jacobianA(0), nullptr, zero, zero, zero, zero, 0.0, info,
+                              -m_maxAppliedImpulse, m_maxAppliedImpulse, false, 1, false, rhs);
+    }
+    row.m_orgConstraint = this;
+    row.m_orgDofIndex = 0;
+    const btMultibodyLink& link = m_bodyA->getLink(m_linkA);
+    const btVector3 axis = quatRotate(link.m_cachedWorldTransform.getRotation(), link.m_axes[0].m_topVec);
+    row.m_contactNormal1.setZero();
+    row.m_contactNormal2.setZero();
+    row.m_relpos1CrossNormal = axis;
+    row.m_relpos2CrossNormal = -axis;
+  }
+
+private:
+  bool response_current() const {
+    if (!response_ || m_bodyA->getNumDofs() != kNumJoints) return false;
+    for (int i = 0; i < kNumJoints; ++i)
+      if (response_->q_rad[i] != m_bodyA->getLink(i).m_jointPos[0]) return false;
+    return true;
+  }
+
+  // What fillMultiBodyConstraint computes for a joint-space row on body A alone, with the
+  // response taken from M^-1 instead of an articulated-body pass.
+  void fill_row(btMultiBodySolverConstraint& row, btMultiBodyJacobianData& data, btScalar desired_velocity) {
+    row.m_multiBodyA = m_bodyA;
+    row.m_multiBodyB = nullptr;
+    row.m_linkA = m_linkA;
+    row.m_linkB = m_linkB;
+    const int ndof = kNumJoints + 6;
+    row.m_deltaVelAindex = m_bodyA->getCompanionId();
+    if (row.m_deltaVelAindex < 0) {
+      row.m_deltaVelAindex = data.m_deltaVelocities.size();
+      m_bodyA->setCompanionId(row.m_deltaVelAindex);
+      data.m_deltaVelocities.resize(data.m_deltaVelocities.size() + ndof);
+    }
+    row.m_jacAindex = data.m_jacobians.size();
+    data.m_jacobians.resize(data.m_jacobians.size() + ndof);
+    data.m_deltaVelocitiesUnitImpulse.resize(data.m_deltaVelocitiesUnitImpulse.size() + ndof);
+    const btScalar* jac_org = jacobianA(0);
+    btScalar* jac = &data.m_jacobians[row.m_jacAindex];
+    btScalar* delta = &data.m_deltaVelocitiesUnitImpulse[row.m_jacAindex];
+    const btScalar* v = m_bodyA->getVelocityVector();
+    btScalar denom = 0.0, rel_vel = 0.0;
+    for (int i = 0; i < ndof; ++i) {
+      jac[i] = jac_org[i];
+      delta[i] = i < 6 ? 0.0 : response_->m_inv(i - 6, m_linkA);  // the fixed base does not move
+      denom += jac[i] * delta[i];
+      rel_vel += v[i] * jac[i];
+    }
+    row.m_relpos1CrossNormal.setZero();
+    row.m_contactNormal1.setZero();
+    row.m_relpos2CrossNormal.setZero();
+    row.m_contactNormal2.setZero();
+    row.m_jacDiagABInv = denom > SIMD_EPSILON ? 1.0 / denom : 0.0;
+    row.m_friction = 0.0;
+    row.m_appliedImpulse = 0.0;
+    row.m_appliedPushImpulse = 0.0;
+    row.m_rhs = (desired_velocity - rel_vel) * row.m_jacDiagABInv;  // no position error term for a motor
+    row.m_rhsPenetration = 0.0;
+    row.m_cfm = 0.0;
+    row.m_lowerLimit = -m_maxAppliedImpulse;
+    row.m_upperLimit = m_maxAppliedImpulse;
+  }
+
+  const JointResponse* response_;
+};
+
 }  // namespace
 
 void SimArmConfig::validate() const {
@@ -121,6 +278,7 @@ struct SimArm::Impl {
   std::array<btMultiBodyJointMotor*, kNumJoints> motors{};
   std::unique_ptr<btCollisionObject> board_object;
   std::array<PrincipalFrame, kNumJoints> link_frames;
+  JointResponse response;  // M(q)^-1 for the motors' rows, refreshed every physics step
   btAlignedObjectArray<btQuaternion> scratch_q;
   btAlignedObjectArray<btVector3> scratch_m;
 
@@ -138,7 +296,10 @@ struct SimArm::Impl {
   std::uint64_t watchdog_ticks = 0;
   std::uint64_t clamps = 0;
   ArmFlags flags;
-  double sigma_min = 0.0;
+  // sigma_min of the last control step's Jacobian; computed on demand when it was above epsilon.
+  mutable double sigma_min = 0.0;
+  mutable bool sigma_known = true;
+  Matrix6d sigma_jacobian = Matrix6d::Zero();
   Vector6d qd_cmd = Vector6d::Zero();
   Vector6d tau_ff = Vector6d::Zero();
   ChainFrames frames;
@@ -177,10 +338,9 @@ struct SimArm::Impl {
     dispatcher = std::make_unique<btCollisionDispatcher>(collision_config.get());
     broadphase = std::make_unique<btDbvtBroadphase>();
     solver = std::make_unique<btMultiBodyConstraintSolver>();
-    world = std::make_unique<btMultiBodyDynamicsWorld>(dispatcher.get(), broadphase.get(), solver.get(),
-                                                       collision_config.get());
+    world = std::make_unique<ArmWorld>(dispatcher.get(), broadphase.get(), solver.get(), collision_config.get());
     world->setGravity(btVector3(0, 0, -cfg.gravity_mps2));
-    world->setForceUpdateAllAabbs(false);  // the board is static: only the arm's boxes move
+    world->setForceUpdateAllAabbs(false);  // with the board asleep (below) only the arm's AABBs are updated
     world->getSolverInfo().m_numIterations = cfg.solver_iterations;
     world->getSolverInfo().m_timeStep = h;
     // Stop iterating once the constraint rows have converged (the default 0 always runs all
@@ -216,7 +376,7 @@ struct SimArm::Impl {
 
     for (int i = 0; i < kNumJoints; ++i) {
       const JointSpec& j = m.joints[static_cast<std::size_t>(i)];
-      auto motor = std::make_unique<btMultiBodyJointMotor>(body.get(), i, 0.0, j.max_effort_nm * h);
+      auto motor = std::make_unique<JointVelocityMotor>(body.get(), i, j.max_effort_nm * h, &response);
       motors[static_cast<std::size_t>(i)] = motor.get();
       constraints.push_back(std::move(motor));
       auto& limit = limits[static_cast<std::size_t>(i)];
@@ -238,6 +398,8 @@ struct SimArm::Impl {
         btTransform(btQuaternion::getIdentity(), btVector3(c.x(), c.y(), b.surface_z_m - b.thickness_m / 2)));
     board_object->setCollisionFlags(board_object->getCollisionFlags() | btCollisionObject::CF_STATIC_OBJECT);
     world->addCollisionObject(board_object.get(), btBroadphaseProxy::StaticFilter, btBroadphaseProxy::DefaultFilter);
+    // Static: its AABB need not be recomputed every step (what Bullet does for static rigid bodies).
+    board_object->setActivationState(ISLAND_SLEEPING);
   }
 
   void add_collider(int link, const LinkSpec& spec, const Eigen::Isometry3d& com_in_link, bool with_pen) {
@@ -341,9 +503,22 @@ struct SimArm::Impl {
     Vector6d twist;
     twist.head<3>() = v_ref + cfg.position_gain_per_s * (x_ref - p);
     twist.tail<3>() = cfg.orientation_gain_per_s * rotation_error(r_des, frames.tip.linear());
-    const DlsResult d = dls_solve(Kinematics::jacobian(frames, p), twist, cfg.dls_epsilon, cfg.dls_lambda_max);
-    sigma_min = d.sigma_min;
-    flags.near_singularity = d.sigma_min < cfg.dls_epsilon;
+    const Matrix6d J = Kinematics::jacobian(frames, p);
+    // sigma_min >= epsilon  <=>  J J^T - epsilon^2 I is positive semi-definite. When a Cholesky
+    // factorisation proves it, the DLS has no damping whatever sigma_min's exact value, so its
+    // eigen-solve (the controller's largest cost) waits until state() asks for it.
+    const Eigen::LLT<Matrix6d> above(J * J.transpose() - cfg.dls_epsilon * cfg.dls_epsilon * Matrix6d::Identity());
+    DlsResult d;
+    if (above.info() == Eigen::Success) {
+      d = dls_solve_given_sigma(J, twist, cfg.dls_epsilon, cfg.dls_epsilon, cfg.dls_lambda_max);
+      sigma_jacobian = J;
+      sigma_known = false;
+    } else {
+      d = dls_solve(J, twist, cfg.dls_epsilon, cfg.dls_lambda_max);
+      sigma_min = d.sigma_min;
+      sigma_known = true;
+    }
+    flags.near_singularity = sigma_known && sigma_min < cfg.dls_epsilon;
     qd_cmd = d.qd;
     double scale = 1.0;
     const ArmModel& m = kin.model();
@@ -374,8 +549,10 @@ struct SimArm::Impl {
   void physics_step() {
     const Vector6d q = joint_positions();
     update_limits(q);
+    kin.frames(q, frames);
+    response.q_rad = q;
+    response.m_inv = spd_inverse(kin.mass_matrix(frames));
     if (tick % static_cast<std::uint64_t>(cfg.control_divider) == 0) {
-      kin.frames(q, frames);
       control(h * cfg.control_divider);
       // Gravity feed-forward, refreshed with the controller (the arm moves < 1 mrad per control
       // period) and re-applied every step: Bullet clears joint torques after each step.
@@ -400,6 +577,10 @@ struct SimArm::Impl {
     s.tcp_velocity_mps = (Kinematics::jacobian(f, p) * s.qd_radps).head<3>();
     s.reference_velocity_mps = v_ref;
     s.tilt_rad = tilt_of(f.tip.linear());
+    if (!sigma_known) {
+      sigma_min = smallest_singular_value(sigma_jacobian);
+      sigma_known = true;
+    }
     s.sigma_min = sigma_min;
     s.boundary_clamps = clamps;
     s.flags = flags;

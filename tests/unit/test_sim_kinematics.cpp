@@ -181,3 +181,38 @@ TEST(SimIk, EveryCornerAndTheCentreOfTheBoard_AreReachablePointingDown) {
     EXPECT_GT(d.sigma_min, 0.05) << "far from singularities at " << p.transpose();
   }
 }
+
+// M(q) from the COM Jacobians, checked against the kinetic energy of the links computed from
+// forward kinematics alone: COM velocities and angular velocities by central differences
+// along a random joint velocity, T = Σ ½ m v² + ½ ωᵀ I_world ω = ½ q̇ᵀ M q̇.
+TEST(SimKinematics, MassMatrix_GivesTheLinksKineticEnergyAndIsPositiveDefinite) {
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const rs::ArmModel& m = kin().model();
+  double worst = 0;
+  for (int n = 0; n < 100; ++n) {
+    const rs::Vector6d q = random_q(rng);
+    rs::Vector6d qd;
+    for (int i = 0; i < 6; ++i) qd[i] = u(rng);
+    rs::ChainFrames f, fp, fm;
+    kin().frames(q, f);
+    const double e = 1e-6;
+    kin().frames(q + e * qd, fp);
+    kin().frames(q - e * qd, fm);
+    double energy = 0;
+    for (std::size_t k = 0; k < 6; ++k) {
+      const rs::LinkSpec& l = m.links[k];
+      const Eigen::Vector3d v = (fp.link[k] * l.com_m - fm.link[k] * l.com_m) / (2 * e);
+      const Eigen::Matrix3d dR = (fp.link[k].linear() - fm.link[k].linear()) / (2 * e) * f.link[k].linear().transpose();
+      const Eigen::Vector3d w(dR(2, 1), dR(0, 2), dR(1, 0));
+      const Eigen::Matrix3d inertia = f.link[k].linear() * l.inertia_kgm2 * f.link[k].linear().transpose();
+      energy += 0.5 * l.mass_kg * v.squaredNorm() + 0.5 * w.dot(inertia * w);
+    }
+    const rs::Matrix6d M = kin().mass_matrix(f);
+    worst = std::max(worst, std::abs(0.5 * qd.dot(M * qd) - energy) / energy);
+    EXPECT_LT((M - M.transpose()).cwiseAbs().maxCoeff(), 1e-15);
+    EXPECT_EQ(Eigen::LLT<rs::Matrix6d>(M).info(), Eigen::Success);
+  }
+  std::printf("mass matrix vs kinetic energy from finite differences: max relative error %.3g\n", worst);
+  EXPECT_LT(worst, 1e-7);
+}

@@ -68,6 +68,8 @@ public:
   static Matrix6d jacobian(const ChainFrames& f, const Eigen::Vector3d& point_m);
   // Joint torques that hold the arm still against gravity g (world frame, m/s^2).
   Vector6d holding_torques(const ChainFrames& f, const Eigen::Vector3d& gravity_mps2) const;
+  // Joint-space inertia matrix M(q) (kg m^2): kinetic energy = qd^T M qd / 2.
+  Matrix6d mass_matrix(const ChainFrames& f) const;
 
 private:
   ArmModel model_;
