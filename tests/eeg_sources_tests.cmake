@@ -23,3 +23,4 @@ if(TARGET reach_eeg AND EEGDEV_LIBRARY AND EEGDEV_INCLUDE_DIR)
     LIBS reach_eeg
     LABELS "integration;needs_data")
 endif()
+reach_test(test_biosig_precheck SOURCES unit/test_biosig_precheck.cpp LIBS reach_eeg LABELS unit)

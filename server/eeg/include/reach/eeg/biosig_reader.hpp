@@ -1,6 +1,9 @@
 #pragma once
-// GDF / EDF / BDF (plain or gzip-compressed) with their events. Other files are refused before
-// libbiosig sees them: its format sniffing has crashed on crafted bytes.
+// GDF / EDF / BDF (uncompressed) with their events. Other files are refused before libbiosig sees
+// them (its format sniffing has crashed on crafted bytes), and so are GDF/EDF/BDF headers that
+// announce more than the file holds (records, event table, header tags): libbiosig 2.5 allocates
+// what they say before it reads.
+#include <cstdint>
 #include <filesystem>
 #include <string>
 
@@ -18,6 +21,11 @@ struct BiosigOptions {
   // and the sample. true: such samples are returned as they are.
   bool allow_non_finite = false;
 };
+
+// The most read_biosig loads as samples: the block of doubles libbiosig fills (samples x channels x
+// 8 bytes). A file announcing more is refused (DataError "data.bad_shape") before it is allocated;
+// the returned Recording holds a copy as large again.
+inline constexpr std::uint64_t kMaxBiosigSampleBytes = std::uint64_t{4} << 30;  // 4 GiB
 
 // Samples are returned in physical units as the file's header scales them
 // (e.g. µV for the exo GDF). Throws DataError naming the file on any failure.
