@@ -54,6 +54,7 @@ struct Recorder : SessionObserver {
   std::vector<sim::ArmState> arm;
   std::vector<double> step_wall_s;  // steady_clock at each on_step
   std::vector<double> trial_end_clock_s;  // clock time at each on_trial_ended
+  std::vector<double> state_clock_s;      // clock time at each on_state_change
   const eeg::Clock* clock = nullptr;
   int frames = 0;
   bool keep_arm = false;
@@ -61,6 +62,7 @@ struct Recorder : SessionObserver {
   void on_state_change(SessionState s, const std::string& r) override {
     std::lock_guard l(mu);
     states.emplace_back(s, r);
+    state_clock_s.push_back(clock ? clock->now_s() : NAN);  // on the loop thread, at the tick of the change
   }
   void on_frame(const StateFrame&) override { ++frames; }
   void on_step(const StepRecord& s) override {
@@ -467,8 +469,18 @@ TEST(TaskSession, PauseFromAnotherThread_ArmStillAndTrialTimeFrozen) {
   // Step times go on 0.5 s apart across the pause: it is not trial time.
   for (std::size_t i = 1; i < rec.steps.size(); ++i) EXPECT_DOUBLE_EQ(rec.steps[i].t_s - rec.steps[i - 1].t_s, 0.5);
   ASSERT_EQ(rec.trials.size(), 1u);
-  // Session time (the trial's end) lags clock time by the pause (the clock started with the session).
-  EXPECT_NEAR(rec.trial_end_clock_s[0] - rec.trials[0].first.end_t_s, resumed_at - paused_at, 0.05);
+  // Session time (the trial's end) lags clock time by the pause (the clock started with the
+  // session): the pause as the loop applied it, from the clock at its state changes (this
+  // thread's own readings of the clock lag the loop by however long it was descheduled).
+  double pause_from = NAN, pause_to = NAN;
+  for (std::size_t i = 0; i < rec.states.size(); ++i) {
+    if (rec.states[i].first == SessionState::paused && std::isnan(pause_from)) pause_from = rec.state_clock_s[i];
+    if (rec.states[i].first == SessionState::running && !std::isnan(pause_from) && std::isnan(pause_to))
+      pause_to = rec.state_clock_s[i];
+  }
+  ASSERT_FALSE(std::isnan(pause_from) || std::isnan(pause_to));
+  EXPECT_GE(pause_to - pause_from, resumed_at - paused_at - 1e-9);  // at least what this thread saw
+  EXPECT_NEAR(rec.trial_end_clock_s[0] - rec.trials[0].first.end_t_s, pause_to - pause_from, cfg.tick_s + 1e-9);
   double peak = 0;
   for (const auto& s : rec.arm)
     if (s.t_s > paused_at + 0.25 && s.t_s < resumed_at - 0.1) peak = std::max(peak, s.tcp_velocity_mps.norm());

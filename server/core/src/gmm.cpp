@@ -206,6 +206,226 @@ std::vector<int> kmeans_labels(const Eigen::MatrixXd& x, int k, int max_iter, Po
   return labels;
 }
 
+// ---- d == 2 fast path ----------------------------------------------------------------------
+// The brightness features are 2-D and the calibration grid fits hundreds of small mixtures, so
+// this path does the same arithmetic as the general one with closed-form 2×2 algebra and
+// buffers allocated once per fit() (reused across starts and iterations). The vectorised
+// Eigen passes (exp, log, the k-means++ sums) are kept as they were, so only the M-step sums
+// change evaluation order against the general path.
+
+struct Component2 {
+  double w = 0.0, mu0 = 0.0, mu1 = 0.0;  // weight, mean
+  double c00 = 0.0, c10 = 0.0, c11 = 0.0;  // covariance (lower)
+  double l00 = 0.0, l10 = 0.0, l11 = 0.0;  // its lower Cholesky factor
+  double half_log_det = 0.0;               // log l00 + log l11
+};
+
+[[noreturn]] void throw_not_positive_definite(Eigen::Index j, const char* when) {
+  throw NumericalError("degenerate covariance: GMM component " + std::to_string(j) + " is not positive definite (" +
+                       when + "); the data of this component are identical or collinear — use fewer components "
+                       "or more data");
+}
+
+struct Workspace2 {
+  Workspace2(Eigen::Index n, int k)
+      : resp(n, k), m(n), sum(n), nk(k), closest(n), cand(n), best_closest(n), cumulative(n),
+        labels(static_cast<std::size_t>(n)), comps(static_cast<std::size_t>(k)) {}
+  Eigen::MatrixXd resp;  // (n, K): weighted log-probabilities, then responsibilities in place
+  Eigen::ArrayXd m, sum;  // (n): row maxima, row sums of exponentials
+  Eigen::VectorXd nk;     // (K)
+  Eigen::VectorXd closest, cand, best_closest, cumulative;  // k-means++ (n)
+  std::vector<int> labels;
+  std::vector<Component2> comps;
+};
+
+// M-step from ws.resp into ws.comps (sklearn's _estimate_gaussian_parameters, 2-D).
+void m_step2(const Eigen::MatrixXd& x, Workspace2& ws, double reg_covar) {
+  const auto k = static_cast<Eigen::Index>(ws.comps.size());
+  const auto x0 = x.col(0).array(), x1 = x.col(1).array();
+  for (Eigen::Index j = 0; j < k; ++j) ws.nk(j) = ws.resp.col(j).sum() + 10.0 * std::numeric_limits<double>::epsilon();
+  const double nk_total = ws.nk.sum();
+  for (Eigen::Index j = 0; j < k; ++j) {
+    Component2& c = ws.comps[static_cast<std::size_t>(j)];
+    const auto r = ws.resp.col(j).array();
+    const double nk = ws.nk(j);
+    c.mu0 = (r * x0).sum() / nk;
+    c.mu1 = (r * x1).sum() / nk;
+    const auto d0 = x0 - c.mu0;
+    const auto d1 = x1 - c.mu1;
+    c.c00 = (r * d0 * d0).sum() / nk + reg_covar;
+    c.c10 = (r * d1 * d0).sum() / nk;
+    c.c11 = (r * d1 * d1).sum() / nk + reg_covar;
+    c.w = nk / nk_total;
+    // Cholesky in closed form, the same operations as Eigen's unblocked LLT.
+    if (!(c.c00 > 0.0)) throw_not_positive_definite(j, "in an EM step");
+    c.l00 = std::sqrt(c.c00);
+    c.l10 = c.c10 / c.l00;
+    const double s = c.c11 - c.l10 * c.l10;
+    if (!(s > 0.0)) throw_not_positive_definite(j, "in an EM step");
+    c.l11 = std::sqrt(s);
+    c.half_log_det = std::log(c.l00) + std::log(c.l11);
+  }
+}
+
+// E-step: responsibilities into ws.resp, returns the mean log-likelihood.
+double e_step2(const Eigen::MatrixXd& x, Workspace2& ws) {
+  const Eigen::Index n = x.rows();
+  const auto k = static_cast<Eigen::Index>(ws.comps.size());
+  const double log_2pi_term = std::log(2.0 * std::numbers::pi);  // 0.5 · d · log 2π, d = 2
+  const double* x0 = x.col(0).data();
+  const double* x1 = x.col(1).data();
+  for (Eigen::Index j = 0; j < k; ++j) {
+    const Component2& c = ws.comps[static_cast<std::size_t>(j)];
+    const double cst = std::log(c.w) - log_2pi_term - c.half_log_det;
+    double* out = ws.resp.col(j).data();
+    double* m = ws.m.data();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double y0 = (x0[i] - c.mu0) / c.l00;
+      const double y1 = (x1[i] - c.mu1 - c.l10 * y0) / c.l11;
+      const double v = cst - 0.5 * (y0 * y0 + y1 * y1);
+      out[i] = v;
+      m[i] = j == 0 ? v : std::max(m[i], v);  // the row maximum in the same pass
+    }
+  }
+  ws.m = ws.m.isFinite().select(ws.m, 0.0);
+  ws.sum.setZero();
+  for (Eigen::Index j = 0; j < k; ++j) {
+    ws.resp.col(j).array() = (ws.resp.col(j).array() - ws.m).exp();
+    ws.sum += ws.resp.col(j).array();
+  }
+  for (Eigen::Index j = 0; j < k; ++j) ws.resp.col(j).array() /= ws.sum;
+  return (ws.m + ws.sum.log()).mean();
+}
+
+// kmeans_labels for d == 2 into ws.labels: the same seeding draws and Lloyd rule.
+void kmeans_labels2(const Eigen::MatrixXd& x, int k, int max_iter, PortableRng& rng, Workspace2& ws) {
+  const Eigen::Index n = x.rows();
+  const double* x0 = x.col(0).data();
+  const double* x1 = x.col(1).data();
+  std::vector<double> cx(static_cast<std::size_t>(k)), cy(static_cast<std::size_t>(k));
+  const auto sq_dist = [&](Eigen::Index i, double a, double b) {
+    const double u = x0[i] - a, v = x1[i] - b;
+    return u * u + v * v;
+  };
+  const auto first = static_cast<Eigen::Index>(rng.below(static_cast<std::uint64_t>(n)));
+  cx[0] = x0[first];
+  cy[0] = x1[first];
+  for (Eigen::Index i = 0; i < n; ++i) ws.closest(i) = sq_dist(i, cx[0], cy[0]);
+  const int n_trials = 2 + static_cast<int>(std::log(static_cast<double>(k)));
+  for (int c = 1; c < k; ++c) {
+    const double potential = ws.closest.sum();
+    double acc = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) ws.cumulative(i) = (acc += ws.closest(i));
+    Eigen::Index best_idx = -1;
+    double best_potential = std::numeric_limits<double>::infinity();
+    for (int t = 0; t < n_trials; ++t) {
+      Eigen::Index idx;
+      if (potential > 0.0) {
+        const double r = rng.uniform() * potential;
+        const double* cum = ws.cumulative.data();
+        idx = std::lower_bound(cum, cum + n, r) - cum;
+        if (idx >= n) idx = n - 1;
+      } else {
+        idx = static_cast<Eigen::Index>(rng.below(static_cast<std::uint64_t>(n)));
+      }
+      const double a = x0[idx], b = x1[idx];
+      for (Eigen::Index i = 0; i < n; ++i) ws.cand(i) = std::min(sq_dist(i, a, b), ws.closest(i));
+      const double pot = ws.cand.sum();
+      if (pot < best_potential) {
+        best_potential = pot;
+        best_idx = idx;
+        ws.best_closest.swap(ws.cand);
+      }
+    }
+    cx[static_cast<std::size_t>(c)] = x0[best_idx];
+    cy[static_cast<std::size_t>(c)] = x1[best_idx];
+    ws.closest.swap(ws.best_closest);
+  }
+  std::vector<double> sx(static_cast<std::size_t>(k)), sy(static_cast<std::size_t>(k)), cnt(static_cast<std::size_t>(k));
+  std::fill(ws.labels.begin(), ws.labels.end(), -1);
+  for (int it = 0; it < max_iter; ++it) {
+    bool changed = false;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      int best = 0;  // first of equal distances, like argmin
+      double best_d = sq_dist(i, cx[0], cy[0]);
+      for (int c = 1; c < k; ++c) {
+        const double dc = sq_dist(i, cx[static_cast<std::size_t>(c)], cy[static_cast<std::size_t>(c)]);
+        if (dc < best_d) {
+          best_d = dc;
+          best = c;
+        }
+      }
+      if (ws.labels[static_cast<std::size_t>(i)] != best) {
+        ws.labels[static_cast<std::size_t>(i)] = best;
+        changed = true;
+      }
+    }
+    if (!changed) break;
+    std::fill(sx.begin(), sx.end(), 0.0);
+    std::fill(sy.begin(), sy.end(), 0.0);
+    std::fill(cnt.begin(), cnt.end(), 0.0);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const auto l = static_cast<std::size_t>(ws.labels[static_cast<std::size_t>(i)]);
+      sx[l] += x0[i];
+      sy[l] += x1[i];
+      cnt[l] += 1.0;
+    }
+    for (std::size_t c = 0; c < static_cast<std::size_t>(k); ++c)
+      if (cnt[c] > 0.0) {  // an empty cluster keeps its centre
+        cx[c] = sx[c] / cnt[c];
+        cy[c] = sy[c] / cnt[c];
+      }
+  }
+}
+
+struct Fit2 {
+  std::vector<Component2> comps;
+  double lower_bound = 0.0;
+  int n_iter = 0;
+  bool converged = false;
+};
+
+Fit2 fit2(const Eigen::MatrixXd& x, const GmmParams& p) {
+  const int k = p.n_components;
+  const Eigen::Index n = x.rows();
+  Workspace2 ws(n, k);
+  PortableRng master(p.seed);
+  const int n_init = k == 1 ? 1 : p.n_init;
+  Fit2 best;
+  double best_lb = -std::numeric_limits<double>::infinity();
+  for (int init = 0; init < n_init; ++init) {
+    PortableRng rng(master.next_u64());
+    if (k == 1) {
+      ws.resp.setOnes();
+    } else {
+      kmeans_labels2(x, k, p.kmeans_max_iter, rng, ws);
+      ws.resp.setZero();
+      for (Eigen::Index i = 0; i < n; ++i) ws.resp(i, ws.labels[static_cast<std::size_t>(i)]) = 1.0;
+    }
+    m_step2(x, ws, p.reg_covar);
+    double lb = -std::numeric_limits<double>::infinity();
+    bool converged = false;
+    int iter = 0;
+    for (iter = 1; iter <= p.max_iter; ++iter) {
+      const double prev = lb;
+      lb = e_step2(x, ws);
+      m_step2(x, ws, p.reg_covar);
+      if (std::abs(lb - prev) < p.tol) {
+        converged = true;
+        break;
+      }
+    }
+    if (lb > best_lb || init == 0) {
+      best_lb = lb;
+      best.comps = ws.comps;
+      best.n_iter = std::min(iter, p.max_iter);
+      best.converged = converged;
+    }
+  }
+  best.lower_bound = best_lb;
+  return best;
+}
+
 void check_params(const GmmParams& p) {
   require_within("n_components", p.n_components, 1, 64);
   if (!(p.tol > 0.0 && std::isfinite(p.tol))) throw InvalidArgument("tol", detail::to_text(p.tol), "finite > 0");
@@ -283,6 +503,25 @@ void GaussianMixture::fit(const Eigen::MatrixXd& x) {
       throw NumericalError("degenerate covariance: the " + std::to_string(n) + " samples span fewer than " +
                            std::to_string(d) + " dimensions (identical or collinear points; eigenvalues of their "
                            "covariance " + detail::to_text(lo) + " .. " + detail::to_text(hi) + ")");
+  }
+  if (d == 2) {
+    Fit2 f = fit2(x, params_);
+    weights_.resize(k);
+    means_.resize(k, 2);
+    covariances_.assign(static_cast<std::size_t>(k), Eigen::MatrixXd(2, 2));
+    for (int j = 0; j < k; ++j) {
+      const Component2& c = f.comps[static_cast<std::size_t>(j)];
+      weights_(j) = c.w;
+      means_(j, 0) = c.mu0;
+      means_(j, 1) = c.mu1;
+      covariances_[static_cast<std::size_t>(j)] << c.c00, c.c10, c.c10, c.c11;
+    }
+    // Factorised as from_parameters() does, so a model read back predicts bit for bit the same.
+    factorise();
+    n_iter_ = f.n_iter;
+    converged_ = f.converged;
+    lower_bound_ = f.lower_bound;
+    return;
   }
   PortableRng master(params_.seed);
   // With one component every start gives the same model.
