@@ -1,4 +1,5 @@
 # The two commands of the README: `make run` and `make test`. Everything else is a
+SHELL := /bin/bash
 # target you can run locally too (CI runs `make test`, nothing more).
 BUILD     ?= build
 BUILD_TYPE ?= Release
@@ -7,7 +8,7 @@ REACH_DATA_DIR ?= $(abspath ../shared/data)
 export REACH_DATA_DIR
 CTEST_ARGS ?=
 
-.PHONY: all deps configure build test run eval bench golden paper-check e2e soak clean help asan-test tsan-test fuzz
+.PHONY: all deps configure build test run eval bench golden paper-check e2e soak clean help asan-test tsan-test fuzz sanitize-smoke
 
 all: build
 
@@ -19,6 +20,7 @@ help:
 	@echo "make e2e     the browser tests (screenshots in build/e2e-screenshots)"
 	@echo "make golden  regenerate the scipy and scikit-learn reference values in tests/golden/"
 	@echo "make asan-test / tsan-test  the tests under ASan+UBSan / TSan (build-asan, build-tsan)"
+	@echo "make sanitize-smoke  the sanitizer subset that make test runs last"
 	@echo "make fuzz    the libFuzzer targets, FUZZ_SECONDS each (default 20; build-fuzz, clang-14)"
 
 deps:
@@ -32,6 +34,30 @@ build: configure
 
 test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j2 $(CTEST_ARGS)
+	@$(MAKE) --no-print-directory sanitize-smoke
+
+# The sanitizer subset that `make test` runs (issue 9 §4): under ASan+UBSan the code that
+# parses what comes from outside or does the arithmetic (core, recording readers and the biosig
+# precheck, the store, calibration, HTTP parsing, the real-data online decoder); under TSan the
+# threaded store writer and the EEG sources. The full runs: `make asan-test` / `make tsan-test`.
+ASAN_SMOKE := test_core test_eeg test_biosig_precheck test_db_store test_db_writer test_calib_model test_net_http test_online_exo
+TSAN_SMOKE := test_db_writer test_eeg_sources
+sanitize-smoke: deps
+	@cmake --preset asan >/dev/null
+	@cmake --build build-asan -j2 --target $(ASAN_SMOKE)
+	@cmake --preset tsan >/dev/null
+	@cmake --build build-tsan -j2 --target $(TSAN_SMOKE)
+	@set -e; for t in $(ASAN_SMOKE); do \
+	  echo "asan+ubsan: $$t"; \
+	  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	    build-asan/bin/$$t --gtest_brief=1 2>&1 | grep -v '^Warning GDF' | tail -n 3; \
+	  test $${PIPESTATUS[0]} -eq 0 || { echo "sanitize-smoke: $$t failed under ASan+UBSan"; exit 1; }; \
+	done
+	@set -e; for t in $(TSAN_SMOKE); do \
+	  echo "tsan: $$t"; \
+	  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 build-tsan/bin/$$t --gtest_brief=1 2>&1 | tail -n 3; \
+	  test $${PIPESTATUS[0]} -eq 0 || { echo "sanitize-smoke: $$t failed under TSan"; exit 1; }; \
+	done
 
 # The service on its embedded defaults: 127.0.0.1:8080, var/reach.db, virtual subjects,
 # the simulated arm, the web client of the build. SERVE_ARGS adds flags (--port 0, ...).
