@@ -242,6 +242,37 @@ TEST(SimUrScriptArm, LostConnection_IsReportedAndReconnected) {
   EXPECT_TRUE(fake.invalid().empty());
 }
 
+// Issue 9 §1: the connection drops while the arm moves. The robot stops on its own (every
+// speedl carries t <= the watchdog, after which the controller decelerates), the adapter
+// reports the arm stopped and disconnected at once, and after the reconnect nothing resumes:
+// no command is re-sent until the caller sends a new one.
+TEST(SimUrScriptArm, LostConnectionWhileMoving_RobotStopsOnItsOwnAndNothingResumes) {
+  FakeUrController fake;
+  rs::UrScriptArm arm(loopback(fake.port()));
+  ASSERT_TRUE(wait_until(arm, [&] { return arm.packets_received() > 0; }));
+  arm.speedl({0.02, 0.0, 0.0}, 0.25, 0.5);
+  ASSERT_TRUE(wait_until(arm, [&] {
+    return has_line(fake, "speedl([0.020000,0.000000,0.000000,0.000000,0.000000,0.000000],0.250000,0.500000)");
+  }));
+  EXPECT_TRUE(arm.state().flags.moving);
+  const auto count_speedl = [&] {
+    int n = 0;
+    for (const auto& l : fake.lines()) n += l.rfind("speedl(", 0) == 0;
+    return n;
+  };
+  const int speedl_before = count_speedl();
+  fake.drop_client();
+  ASSERT_TRUE(wait_until(arm, [&] { return arm.state().flags.disconnected; }));
+  EXPECT_FALSE(arm.state().flags.moving);
+  EXPECT_EQ(arm.state().reference_velocity_mps.norm(), 0.0);
+  arm.step(1.0);  // the reconnect interval
+  ASSERT_TRUE(wait_until(arm, [&] { return fake.connections() == 2 && !arm.state().flags.disconnected; }));
+  for (int i = 0; i < 20; ++i) arm.step(0.05);  // a second of the caller's clock, connected again
+  EXPECT_EQ(count_speedl(), speedl_before) << "a command was re-sent after the reconnect";
+  EXPECT_FALSE(arm.state().flags.moving);
+  EXPECT_TRUE(fake.invalid().empty());
+}
+
 TEST(SimUrScriptArm, NoController_IsAClearErrorAndABadAddressIsRejected) {
   int port = 0;
   {
