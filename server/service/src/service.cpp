@@ -754,6 +754,8 @@ void Service::start() {
   auto* calibrations = m.calibrations.get();
   auto* writer = m.writer.get();
   m.metrics.gauge_fn("reach_sessions_live", "Sessions created, running or paused", [sessions] { return sessions->live_count(); });
+  m.metrics.gauge_fn("reach_sessions_in_memory", "Sessions held in memory (live, or finished and not yet reaped)",
+                     [sessions] { return sessions->in_memory_count(); });
   m.metrics.gauge_fn("reach_calibrations_running", "Calibration jobs running", [calibrations] { return calibrations->running(); });
   m.metrics.gauge_fn("reach_ws_clients", "WebSocket connections open", [server] { return static_cast<double>(server->stats().ws_connections); });
   m.metrics.gauge_fn("reach_http_connections", "HTTP connections open", [server] { return static_cast<double>(server->stats().http_connections); });

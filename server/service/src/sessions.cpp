@@ -330,6 +330,11 @@ void SessionManager::reap() {
   }
 }
 
+int SessionManager::in_memory_count() {
+  std::lock_guard lock(mutex_);
+  return static_cast<int>(live_.size());
+}
+
 int SessionManager::live_count() {
   std::lock_guard lock(mutex_);
   int n = 0;
@@ -737,6 +742,22 @@ void SessionManager::monitor() {
   // Realtime sessions with nobody at the controls pause after operator_absent_s.
   while (!stopping_) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    {
+      // Finished sessions leave memory within a tick, not only at the next create (their
+      // data is in the store); destroyed outside the lock (each joins its loop thread).
+      std::vector<std::shared_ptr<LiveSession>> done;
+      {
+        std::lock_guard lock(mutex_);
+        for (auto it = live_.begin(); it != live_.end();) {
+          if (!it->second->live() && it->second->started()) {
+            done.push_back(std::move(it->second));
+            it = live_.erase(it);
+          } else {
+            ++it;
+          }
+        }
+      }
+    }
     // A stimulus page that reported frames and fell silent: the subject no longer sees the
     // stimuli, so the decoded EEG means nothing. Pause until an operator resumes.
     if (ctx_.config.stimulus_timeout_s > 0) {

@@ -3,6 +3,7 @@ calibrated on a virtual subject (pace fast), then a single-target session of 8 t
 multi-target session run with each of the three methods (the same targets for each method), a
 WebSocket client watches one of them, and the trials are read back with their metrics."""
 import statistics
+import time
 
 from reach_service import Server, check, receive_json, run, validate, wait_for
 
@@ -132,6 +133,14 @@ def main(reach):
         for name in ("reach_decode_step_seconds_bucket", "reach_sessions_live", "reach_ws_clients",
                      "reach_ws_frames_dropped_total", "reach_db_write_seconds_count"):
             check(name in metrics, "/metrics lacks %s" % name)
+        # Finished sessions leave memory within a monitor tick (their data is in the store).
+        def held():
+            text = srv.call("GET", "/metrics", admin, expect=200).text
+            return [float(l.split()[1]) for l in text.splitlines() if l.startswith("reach_sessions_in_memory ")]
+        deadline = time.time() + 5
+        while time.time() < deadline and held() != [0.0]:
+            time.sleep(0.1)
+        check(held() == [0.0], "sessions still in memory after they finished: %s" % held())
         check(srv.stop() == 0, "reach serve did not exit 0 on SIGTERM")
     except Exception:
         print(srv.log())

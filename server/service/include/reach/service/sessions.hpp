@@ -33,6 +33,7 @@ public:
   nlohmann::json session_json(const db::Session& s);
   bool subject_live(std::int64_t subject_id);
   int live_count();
+  int in_memory_count();  // sessions held in memory: live ones and finished ones not yet reaped
 
   // WebSocket side of /ws/sessions/{id}.
   bool exists(std::int64_t id);
