@@ -203,4 +203,29 @@ TEST(Online, OtherWindowAndRate_SameEquivalence) {
   run_chunked(p, raw_stream(8.0, 3 * 256 + 50, p, 10), {128, 37}, "256 Hz, 2 s window");
 }
 
+// The decoder's point: a window reuses the sums of the blocks it shares with the previous one,
+// whatever size the chunks arrive in (an amplifier sends 32 samples at a time).
+TEST(Online, SmallChunks_WindowsReuseTheCachedBlockSums) {
+  const OnlineDecoderParams p;  // 1 s window = 8 blocks of 64 samples
+  const Eigen::MatrixXd x = raw_stream(9.0, 6 * 512, p, 7);
+  for (int chunk : {32, 50, 256}) {
+    OnlineDecoder d(p);
+    int decisions = 0;
+    std::int64_t next = 512;  // decide at the first chunk end past each 0.5 s mark, as the loop does
+    for (Eigen::Index at = 0; at < x.cols(); at += chunk) {
+      const Eigen::Index n = std::min<Eigen::Index>(chunk, x.cols() - at);
+      d.push(x.middleCols(at, n));
+      if (d.samples_seen() >= next) {
+        (void)d.decide();
+        ++decisions;
+        next += 256;
+      }
+    }
+    ASSERT_GE(decisions, 9) << chunk;
+    // A window not ending on a block boundary has two partial blocks; the 6 whole ones inside
+    // it (8 when aligned) come from the cache, but for the first window's.
+    EXPECT_GE(d.blocks_reused(), 6 * (decisions - 1)) << "chunks of " << chunk;
+  }
+}
+
 }  // namespace

@@ -84,9 +84,11 @@ void OnlineDecoder::push(const Eigen::MatrixXd& chunk) {
     ring_.middleCols(col, len) = filtered_.middleCols(static_cast<Eigen::Index>(t - seen_), len);
     t += len;
   }
-  // The sums of every block completed by this chunk whose samples are still in the ring.
+  // The sums of every block completed by this chunk whose samples are all still in the ring
+  // (a block may have begun in an earlier chunk: amplifiers send 32 samples at a time).
   const auto n_slots = static_cast<std::int64_t>(block_sums_.size());
-  for (std::int64_t k = std::max(seen_ / kBlock, (end - keep + kBlock - 1) / kBlock); (k + 1) * kBlock <= end; ++k) {
+  const std::int64_t oldest = std::max<std::int64_t>(0, end - window_n_);
+  for (std::int64_t k = std::max(seen_ / kBlock, (oldest + kBlock - 1) / kBlock); (k + 1) * kBlock <= end; ++k) {
     const auto slot = static_cast<std::size_t>(k % n_slots);
     CcaSums& sums = block_sums_[slot];
     sums.reset(params_.n_channels, n_refs());
@@ -109,10 +111,12 @@ CcaSums OnlineDecoder::window_sums() const {
   const auto n_slots = static_cast<std::int64_t>(block_sums_.size());
   for (std::int64_t k = first_block; k < end_block; ++k) {
     const auto slot = static_cast<std::size_t>(k % n_slots);
-    if (block_id_[slot] == k)
+    if (block_id_[slot] == k) {
       sums += block_sums_[slot];
-    else
+      ++blocks_reused_;
+    } else {
       add_span(k * kBlock, (k + 1) * kBlock, sums);
+    }
   }
   add_span(end_block * kBlock, to, sums);
   return sums;

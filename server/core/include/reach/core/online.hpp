@@ -53,6 +53,8 @@ public:
   // fell back to the QR of their samples (ill-conditioned EEG), since construction.
   std::int64_t windows_from_sums() const { return from_sums_; }
   std::int64_t windows_from_samples() const { return from_samples_; }
+  // Whole blocks a window took from the cache of block sums (the rest it summed afresh).
+  std::int64_t blocks_reused() const { return blocks_reused_; }
 
 private:
   static constexpr Eigen::Index kBlock = CcaReferenceSet::kBlockSamples;
@@ -74,7 +76,7 @@ private:
   std::vector<CcaSums> block_sums_;
   std::vector<std::int64_t> block_id_;
   mutable Eigen::MatrixXd window_;  // scratch: the latest window in time order (fallback path)
-  mutable std::int64_t from_sums_ = 0, from_samples_ = 0;
+  mutable std::int64_t from_sums_ = 0, from_samples_ = 0, blocks_reused_ = 0;
 };
 
 Sos online_preprocessing(const OnlineDecoderParams& params);
