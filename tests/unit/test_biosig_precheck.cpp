@@ -4,6 +4,8 @@
 // checks for a message only the precheck writes (libbiosig's own would be e.g. "reading GDF
 // eventtable failed"), so it fails if the file reaches sopen().
 #include <gtest/gtest.h>
+
+#include "test_util.hpp"
 #include <unistd.h>
 
 #include <cstdint>
@@ -25,23 +27,9 @@ using namespace reach::eeg;
 
 namespace {
 
-class TempDir {
-public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "reach_biosig_precheck_XXXXXX").string();
-    if (mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
-private:
-  fs::path path_;
+// A fresh directory under the system temp folder, removed with everything in it.
+struct TempDir : reach::testing::TempDir {
+  TempDir() : reach::testing::TempDir("reach_biosig_precheck") {}
 };
 
 using Bytes = std::vector<unsigned char>;

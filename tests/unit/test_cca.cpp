@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_util.hpp"
+
 #include "reach/core/cca.hpp"
 #include "reach/core/psd.hpp"
 
@@ -16,14 +18,7 @@ namespace {
 using namespace reach::core;
 constexpr double kPi = std::numbers::pi;
 
-Eigen::MatrixXd gaussian(int rows, int cols, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::MatrixXd x(rows, cols);
-  for (Eigen::Index j = 0; j < x.cols(); ++j)
-    for (Eigen::Index i = 0; i < x.rows(); ++i) x(i, j) = n(rng);
-  return x;
-}
+using reach::testing::gaussian;
 
 // An SSVEP-like window: each channel a different mix of the response at f and 2f (own
 // phases), plus Gaussian noise of the given standard deviation.

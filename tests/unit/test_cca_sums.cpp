@@ -7,6 +7,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "test_util.hpp"
 #include <Eigen/Eigenvalues>
 
 #include "reach/core/cca.hpp"
@@ -17,14 +19,7 @@ namespace {
 using namespace reach::core;
 constexpr double kPi = std::numbers::pi;
 
-Eigen::MatrixXd gaussian(int rows, int cols, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::MatrixXd x(rows, cols);
-  for (Eigen::Index j = 0; j < x.cols(); ++j)
-    for (Eigen::Index i = 0; i < x.rows(); ++i) x(i, j) = n(rng);
-  return x;
-}
+using reach::testing::gaussian;
 
 // Channels mixing an SSVEP at f (and 2f) with its own phase, noise, and per-channel offsets.
 Eigen::MatrixXd ssvep(double f, int channels, int n, double fs, long t0, unsigned seed) {

@@ -1,6 +1,8 @@
 // Readers of server/eeg on small files made at test time (no real data needed):
 // the exo data set layout (csv + f32), EDF through libbiosig, and .mat tensors through libmatio.
 #include <gtest/gtest.h>
+
+#include "test_util.hpp"
 #include <matio.h>
 #include <unistd.h>
 
@@ -30,24 +32,8 @@ using namespace reach::eeg;
 namespace {
 
 // A fresh directory under the system temp folder, removed with everything in it.
-class TempDir {
-public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "reach_eeg_test_XXXXXX").string();
-    if (mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const fs::path& path() const { return path_; }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
-private:
-  fs::path path_;
+struct TempDir : reach::testing::TempDir {
+  TempDir() : reach::testing::TempDir("reach_eeg_test") {}
 };
 
 void write_text(const fs::path& p, const std::string& text) {
@@ -568,7 +554,7 @@ TEST(ReadBiosig, EmptyFile_ThrowsTruncated) {
 // FILE* (a segfault, i.e. a crafted upload could kill the server). They never reach it now.
 TEST(ReadBiosig, FuzzFoundNearGdfMagic_IsRefusedBeforeLibbiosig) {
   TempDir tmp;
-  for (const std::string head : {std::string("GDFALPHA-TRACE-MEDICAL 1.25X"), std::string("GD    P4O")}) {
+  for (const std::string& head : {std::string("GDFALPHA-TRACE-MEDICAL 1.25X"), std::string("GD    P4O")}) {
     write_text(tmp / "crafted.gdf", head + std::string(2048 - head.size(), '\0'));
     const std::string msg = error_of<DataError>([&] { read_biosig(tmp / "crafted.gdf"); }, "data.parse");
     EXPECT_NE(msg.find("not a GDF, EDF or BDF file"), std::string::npos) << msg;

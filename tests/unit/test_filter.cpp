@@ -7,6 +7,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "test_util.hpp"
 #include <Eigen/QR>
 
 #include "reach/core/filter.hpp"
@@ -18,14 +20,7 @@ constexpr double kPi = std::numbers::pi;
 
 double gain(const Sos& sos, double f, double fs) { return std::abs(frequency_response(sos, f, fs)); }
 
-Eigen::MatrixXd gaussian(int rows, int cols, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::MatrixXd x(rows, cols);
-  for (Eigen::Index j = 0; j < x.cols(); ++j)
-    for (Eigen::Index i = 0; i < x.rows(); ++i) x(i, j) = n(rng);
-  return x;
-}
+using reach::testing::gaussian;
 
 Eigen::RowVectorXd sinusoid(double f, double fs, int n, double phase = 0.0) {
   Eigen::RowVectorXd s(n);

@@ -1,0 +1,48 @@
+#pragma once
+// Small helpers shared by the unit tests: a self-removing temporary directory and seeded
+// Gaussian matrices.
+#include <filesystem>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <system_error>
+
+#include <stdlib.h>  // mkdtemp
+
+#include <Eigen/Core>
+
+namespace reach::testing {
+
+// A fresh directory under the system temp folder (name starting with `prefix`), removed with
+// everything in it.
+class TempDir {
+public:
+  explicit TempDir(const std::string& prefix = "reach_test") {
+    std::string tmpl = (std::filesystem::temp_directory_path() / (prefix + "_XXXXXX")).string();
+    if (mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+    path_ = tmpl;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+private:
+  std::filesystem::path path_;
+};
+
+// (rows, cols) of independent N(0, 1) values from std::mt19937(seed), filled column by column.
+inline Eigen::MatrixXd gaussian(int rows, int cols, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::MatrixXd x(rows, cols);
+  for (Eigen::Index j = 0; j < x.cols(); ++j)
+    for (Eigen::Index i = 0; i < x.rows(); ++i) x(i, j) = n(rng);
+  return x;
+}
+
+}  // namespace reach::testing
