@@ -1,7 +1,9 @@
 #pragma once
-// Small helpers shared by the unit tests: a self-removing temporary directory and seeded
-// Gaussian matrices.
+// Small helpers shared by the unit tests: a self-removing temporary directory, seeded
+// Gaussian matrices, and the message of an expected reach::Error.
+#include <exception>
 #include <filesystem>
+#include <functional>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -10,6 +12,7 @@
 #include <stdlib.h>  // mkdtemp
 
 #include <Eigen/Core>
+#include <gtest/gtest.h>
 
 namespace reach::testing {
 
@@ -43,6 +46,22 @@ inline Eigen::MatrixXd gaussian(int rows, int cols, unsigned seed) {
   for (Eigen::Index j = 0; j < x.cols(); ++j)
     for (Eigen::Index i = 0; i < x.rows(); ++i) x(i, j) = n(rng);
   return x;
+}
+
+// Runs f, expects a reach::Error of type E with the given code, returns its message.
+template <class E>
+inline std::string error_of(const std::function<void()>& f, const std::string& code) {
+  try {
+    f();
+  } catch (const E& e) {
+    EXPECT_EQ(e.code(), code) << e.what();
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "unexpected exception type: " << e.what();
+    return {};
+  }
+  ADD_FAILURE() << "expected an exception with code " << code << ", none was thrown";
+  return {};
 }
 
 }  // namespace reach::testing

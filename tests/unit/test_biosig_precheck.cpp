@@ -162,20 +162,7 @@ std::size_t event_table_at(const Gdf& g, const Bytes& b) {
   return b.size() - (g.with_events ? ev_bytes : 0);
 }
 
-template <class E>
-std::string error_of(const std::function<void()>& f, const std::string& code) {
-  try {
-    f();
-  } catch (const E& e) {
-    EXPECT_EQ(e.code(), code) << e.what();
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "unexpected exception type: " << e.what();
-    return {};
-  }
-  ADD_FAILURE() << "expected an exception with code " << code << ", none was thrown";
-  return {};
-}
+using reach::testing::error_of;
 
 #define EXPECT_HAS(msg, part) EXPECT_NE((msg).find(part), std::string::npos) << (msg)
 

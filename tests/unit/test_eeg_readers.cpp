@@ -48,21 +48,7 @@ void write_bytes(const fs::path& p, const std::vector<char>& bytes) {
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
 }
 
-// Runs f, expects a reach::Error of type E with the given code, returns its message.
-template <class E>
-std::string error_of(const std::function<void()>& f, const std::string& code) {
-  try {
-    f();
-  } catch (const E& e) {
-    EXPECT_EQ(e.code(), code) << e.what();
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "unexpected exception type: " << e.what();
-    return {};
-  }
-  ADD_FAILURE() << "expected an exception with code " << code << ", none was thrown";
-  return {};
-}
+using reach::testing::error_of;
 
 // ------------------------------------------------------------------------------------------------
 // The exo data set layout
