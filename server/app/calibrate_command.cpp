@@ -23,6 +23,7 @@ struct CalibrateArgs {
   std::uint64_t subject_seed = 1;
   std::uint64_t protocol_seed = 1;
   double window_s = 1.0;
+  std::string epoch_filter = "causal";
   std::string model_out, recording, recording_out;
   bool json = false, quiet = false;
 };
@@ -53,6 +54,7 @@ int run(const CalibrateArgs& a) {
   if (!a.recording_out.empty()) calib::save_recording(rec, a.recording_out);
   calib::TrainParams tp;
   tp.features.window_s = a.window_s;
+  tp.features.epoch_filter = core::epoch_filter_from_string(a.epoch_filter);
   const calib::TrainResult r = calib::train_from_recording(rec, tp);
   if (!a.model_out.empty()) {
     std::ofstream out(a.model_out);
@@ -70,7 +72,7 @@ int run(const CalibrateArgs& a) {
   std::cout << std::fixed << std::setprecision(1)
             << (a.recording.empty() ? "virtual subject " + std::to_string(a.subject_seed) : "recording " + a.recording)
             << ", window "
-            << a.window_s << " s, " << rec.trials.size() << " trials\n"
+            << a.window_s << " s, " << a.epoch_filter << " epoch filter, " << rec.trials.size() << " trials\n"
             << "4-class CCA accuracy   " << 100 * rep.cca_accuracy << " % of " << rep.n_windows << " windows\n"
             << "brightness accuracy    " << 100 * rep.brightness_accuracy << " % (K = " << rep.n_components
             << ", sigma = " << std::setprecision(2) << rep.sigma << ")\n"
@@ -88,6 +90,11 @@ Runner add_calibrate_command(CLI::App& app) {
   cmd->add_option("--subject-seed", args->subject_seed, "Virtual subject of the cohort")->capture_default_str();
   cmd->add_option("--protocol-seed", args->protocol_seed, "Seed of the trial order")->capture_default_str();
   cmd->add_option("--window", args->window_s, "Window length d, seconds (0.5-4)")->capture_default_str();
+  cmd->add_option("--epoch-filter", args->epoch_filter,
+                  "How training epochs are filtered: causal (as the online decoder, warmed up on the cue) or "
+                  "zero_phase (method.md section 3)")
+      ->check(CLI::IsMember({"causal", "zero_phase"}))
+      ->capture_default_str();
   cmd->add_option("--model-out", args->model_out, "Write the trained model (JSON) to this file");
   cmd->add_option("--recording-out", args->recording_out,
                   "Keep the raw calibration recording as PATH.f32 + PATH.json (retrain later with --recording)");

@@ -200,7 +200,8 @@ Eigen::MatrixXd ssvep_trial(double f_hz, double amp, std::uint64_t seed) {
 }
 
 TEST(FeatureExtraction, WindowsStartAfterTheLatencyAndUseTheTrueFrequency) {
-  const FeatureParams p;
+  FeatureParams p;
+  p.epoch_filter = EpochFilter::zero_phase;
   const std::vector<Eigen::MatrixXd> trials{ssvep_trial(9.0, 1.0, 1)};
   const FeatureSet fs = extract_features(trials, {stimulus_index(2, false)}, {0}, p);  // 9 Hz, high
   ASSERT_EQ(fs.windows.size(), 13u);
@@ -220,6 +221,44 @@ TEST(FeatureExtraction, WindowsStartAfterTheLatencyAndUseTheTrueFrequency) {
     EXPECT_DOUBLE_EQ(f.start_s, 0.5 * k);
   }
   EXPECT_EQ(fs.features().rows(), 13);
+}
+
+TEST(FeatureExtraction, CausalEpochs_GiveTheOnlineDecodersFeaturesForTheSameWindows) {
+  // A trial with a 2 s lead before flicker onset, filtered as the online decoder filters its
+  // stream: each training window must be the decision the decoder makes at that window's end.
+  FeatureParams p;
+  p.lead_s = 2.0;
+  const Eigen::MatrixXd lead = ssvep_trial(9.0, 0.0, 7).leftCols(1024);  // noise only
+  const Eigen::MatrixXd flicker = ssvep_trial(9.0, 1.0, 1);
+  Eigen::MatrixXd trial(9, lead.cols() + flicker.cols());
+  trial << lead, flicker;
+  const FeatureSet fs = extract_features({trial}, {stimulus_index(2, false)}, {0}, p);
+  ASSERT_EQ(fs.windows.size(), 13u);
+  OnlineDecoder dec(online_params(p, 9));
+  Eigen::Index pushed = 0;
+  for (int k = 0; k < 13; ++k) {
+    const Eigen::Index end = 1024 + std::lround((0.14 + 0.5 * k) * 512.0) + 512;
+    for (; pushed < end; pushed += std::min<Eigen::Index>(32, end - pushed))
+      dec.push(trial.middleCols(pushed, std::min<Eigen::Index>(32, end - pushed)));
+    const Decision d = dec.decide();
+    const auto& f = fs.windows[static_cast<std::size_t>(k)];
+    ASSERT_EQ(d.class_index, 2);
+    EXPECT_NEAR(f.rho, d.rho(2), 1e-12) << "window " << k;
+    EXPECT_NEAR(f.alpha, d.alpha, 1e-12 * d.alpha) << "window " << k;
+  }
+  // Zero-phase epochs of the same windows differ (what the causal default is for).
+  p.epoch_filter = EpochFilter::zero_phase;
+  const FeatureSet zp = extract_features({trial}, {stimulus_index(2, false)}, {0}, p);
+  EXPECT_GT(std::abs(zp.windows[0].rho - fs.windows[0].rho), 1e-6);
+}
+
+TEST(FeatureExtraction, NegativeLeadOrUnknownFilterName_IsRefused) {
+  FeatureParams p;
+  p.lead_s = -0.5;
+  EXPECT_THROW(extract_features({ssvep_trial(9.0, 1.0, 1)}, {4}, {0}, p), reach::InvalidArgument);
+  EXPECT_EQ(epoch_filter_from_string("zero_phase"), EpochFilter::zero_phase);
+  EXPECT_EQ(epoch_filter_from_string(to_string(EpochFilter::causal)), EpochFilter::causal);
+  EXPECT_THROW(epoch_filter_from_string("acausal"), reach::InvalidArgument);
 }
 
 TEST(FeatureExtraction, OnlyCorrectlyClassifiedWindowsGiveFeatures) {

@@ -154,6 +154,20 @@ TEST(CalibModel, JsonRoundTripIsExact) {
   EXPECT_EQ(back.brightness.posterior_difference(f), m.brightness.posterior_difference(f));
 }
 
+TEST(CalibModel, EpochFilterIsKept_AndOlderModelsReadAsZeroPhase) {
+  const json j = model_to_json(trained().model);
+  EXPECT_EQ(j.at("decoder").at("epoch_filter"), "causal");
+  json old = j;
+  old["decoder"].erase("epoch_filter");
+  old["decoder"].erase("lead_s");
+  const CalibrationModel back = model_from_json(old);
+  EXPECT_EQ(back.decoder.epoch_filter, reach::core::EpochFilter::zero_phase);
+  EXPECT_EQ(back.decoder.lead_s, 0.0);
+  json bad = j;
+  bad["decoder"]["epoch_filter"] = "acausal";
+  EXPECT_THROW(model_from_json(bad), DataError);
+}
+
 TEST(CalibModel, ProvenanceNamesTheData) {
   const CalibrationModel& m = trained().model;
   EXPECT_EQ(m.provenance.data_digest.rfind("fnv1a64w:", 0), 0u);

@@ -105,6 +105,8 @@ json model_to_json(const CalibrationModel& m) {
         {"trial_s", d.trial_s},
         {"bandpass", {{"order", d.bandpass_order}, {"low_hz", d.bandpass_low_hz}, {"high_hz", d.bandpass_high_hz}}},
         {"notch", {{"hz", d.notch_hz}, {"q", d.notch_q}}},
+        {"epoch_filter", core::to_string(d.epoch_filter)},
+        {"lead_s", d.lead_s},
         {"channel_names", m.channel_names}}},
       {"brightness",
        {{"K", m.n_components},
@@ -160,6 +162,9 @@ CalibrationModel model_from_json(const json& j) {
     m.decoder.bandpass_high_hz = d.at("bandpass").at("high_hz").get<double>();
     m.decoder.notch_hz = d.at("notch").at("hz").get<double>();
     m.decoder.notch_q = d.at("notch").at("q").get<double>();
+    // Models written before the causal default was chosen were trained on zero-phase epochs.
+    m.decoder.epoch_filter = core::epoch_filter_from_string(d.value("epoch_filter", std::string("zero_phase")));
+    m.decoder.lead_s = d.value("lead_s", 0.0);
     m.channel_names = d.at("channel_names").get<std::vector<std::string>>();
     const json& b = j.at("brightness");
     m.n_components = integer<int>(b.at("K"), "K");

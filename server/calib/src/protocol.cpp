@@ -267,11 +267,18 @@ CalibrationRecording load_recording(const std::filesystem::path& path) {
 
 TrainResult train_from_recording(const CalibrationRecording& rec, TrainParams params) {
   const double fs = rec.recording.srate_hz;
-  const auto n = static_cast<Eigen::Index>(std::lround((rec.params.flicker_s + rec.params.latency_s) * fs));
+  // A causal filter is warmed up on the cue before each flicker, as the online decoder's filter
+  // has been running long before any decision; zero-phase epochs are cut at onset (method.md §3).
+  params.features.lead_s = params.features.epoch_filter == core::EpochFilter::causal ? rec.params.cue_s : 0.0;
+  const auto lead = static_cast<Eigen::Index>(std::lround(params.features.lead_s * fs));
+  const auto n = lead + static_cast<Eigen::Index>(std::lround((rec.params.flicker_s + rec.params.latency_s) * fs));
   std::vector<Eigen::MatrixXd> trials;
   std::vector<int> stimuli, blocks;
   for (const auto& t : rec.trials) {
-    const auto start = static_cast<Eigen::Index>(std::lround(t.flicker_s * fs));
+    const auto start = static_cast<Eigen::Index>(std::lround(t.flicker_s * fs)) - lead;
+    if (start < 0)
+      throw DataError("truncated", "calibration recording starts " + std::to_string(-start) + " samples too late for the " +
+                                       "filter lead before block " + std::to_string(t.block) + " trial " + std::to_string(t.trial));
     if (start + n > rec.recording.data.cols())
       throw DataError("truncated", "calibration recording ends at sample " + std::to_string(rec.recording.data.cols()) +
                                        ", before the end of block " + std::to_string(t.block) + " trial " +

@@ -13,6 +13,14 @@
 
 namespace reach::core {
 
+const char* to_string(EpochFilter f) { return f == EpochFilter::causal ? "causal" : "zero_phase"; }
+
+EpochFilter epoch_filter_from_string(const std::string& text) {
+  if (text == "causal") return EpochFilter::causal;
+  if (text == "zero_phase") return EpochFilter::zero_phase;
+  throw InvalidArgument("epoch_filter", "\"" + text + "\"", "\"causal\" or \"zero_phase\"");
+}
+
 OnlineDecoderParams online_params(const FeatureParams& p, int n_channels) {
   OnlineDecoderParams o;
   o.frequencies_hz = p.frequencies_hz;
@@ -201,7 +209,7 @@ int windows_per_trial(int n_samples, const FeatureParams& p) {
   for (int k = 0;; ++k) {
     const double start_s = k * p.step_s;
     if (start_s + p.window_s > p.trial_s + 1e-9) break;
-    const auto first = std::lround((p.latency_s + start_s) * p.srate_hz);
+    const auto first = std::lround(p.lead_s * p.srate_hz) + std::lround((p.latency_s + start_s) * p.srate_hz);
     if (first + win_n > n_samples) break;
     ++count;
   }
@@ -220,6 +228,7 @@ FeatureSet extract_features(const std::vector<Eigen::MatrixXd>& trials, const st
   if (!(p.step_s > 0.0 && std::isfinite(p.step_s))) throw InvalidArgument("step_s", detail::to_text(p.step_s), "> 0 s");
   if (!(p.latency_s >= 0.0 && std::isfinite(p.latency_s)))
     throw InvalidArgument("latency_s", detail::to_text(p.latency_s), ">= 0 s");
+  if (!(p.lead_s >= 0.0 && std::isfinite(p.lead_s))) throw InvalidArgument("lead_s", detail::to_text(p.lead_s), ">= 0 s");
   if (!(p.trial_s >= p.window_s && std::isfinite(p.trial_s)))
     throw InvalidArgument("trial_s", detail::to_text(p.trial_s), ">= window_s = " + detail::to_text(p.window_s));
   const int n_classes = static_cast<int>(p.frequencies_hz.size());
@@ -239,7 +248,8 @@ FeatureSet extract_features(const std::vector<Eigen::MatrixXd>& trials, const st
     if (windows_per_trial(static_cast<int>(trials[t].cols()), p) < 1)
       throw InvalidArgument(name + ".n_samples", std::to_string(trials[t].cols()),
                             "enough samples for one window of " + detail::to_text(p.window_s) + " s after the " +
-                                detail::to_text(p.latency_s) + " s latency");
+                                detail::to_text(p.lead_s) + " s lead and the " + detail::to_text(p.latency_s) +
+                                " s latency");
   }
   // The same filter design (and checks) as the online path.
   const Sos sos = online_preprocessing(online_params(p, static_cast<int>(n_channels)));
@@ -249,9 +259,20 @@ FeatureSet extract_features(const std::vector<Eigen::MatrixXd>& trials, const st
   FeatureSet out;
   Eigen::MatrixXd window(n_channels, win_n);
   Eigen::MatrixXd padded;  // one buffer for every trial's filtering (fresh pages cost more than the filter)
+  StreamingFilter causal(sos, static_cast<int>(n_channels));
+  const Eigen::Index lead_n = std::lround(p.lead_s * p.srate_hz);
   for (std::size_t t = 0; t < trials.size(); ++t) {
-    const int edge = sosfiltfilt_padded(sos, trials[t], padded);
-    const auto filtered = padded.middleCols(edge, trials[t].cols());
+    int edge = 0;  // padding columns before the trial's first sample in `padded`
+    if (p.epoch_filter == EpochFilter::zero_phase) {
+      edge = sosfiltfilt_padded(sos, trials[t], padded);
+    } else {
+      causal.reset();
+      causal.prime(trials[t].col(0));  // as OnlineDecoder::push does with its first chunk
+      padded.resize(n_channels, trials[t].cols());
+      causal.process(trials[t], padded);
+    }
+    edge += static_cast<int>(lead_n);  // from here on, column 0 of `filtered` is flicker onset
+    const auto filtered = padded.middleCols(edge, trials[t].cols() - lead_n);
     const int n_win = windows_per_trial(static_cast<int>(trials[t].cols()), p);
     const int cls = stimulus_class(stimulus_indices[t]);
     // The windows overlap: score them from shared block sums, aligned to the first window.

@@ -83,7 +83,9 @@ CalibrationRecording record_calibration(eeg::Source& source, eeg::Clock& clock, 
 void save_recording(const CalibrationRecording& rec, const std::filesystem::path& path);
 CalibrationRecording load_recording(const std::filesystem::path& path);  // path with or without .json
 
-// Cuts every trial from flicker onset to flicker end + latency and trains (train()).
+// Cuts every trial to flicker end + latency and trains (train()). Each trial starts at flicker
+// onset for zero-phase epochs; for causal ones (the default) cue_s earlier, and
+// params.features.lead_s is set to match.
 TrainResult train_from_recording(const CalibrationRecording& rec, TrainParams params = {});
 
 }  // namespace reach::calib

@@ -6,6 +6,7 @@
 // Stimulus index (0..7) of a calibration trial: index = 2·class_index + (low ? 1 : 0), with
 // class_index 0..3 = up 7 Hz, right 8 Hz, down 9 Hz, left 12 Hz (the order of
 // FeatureParams::frequencies_hz). So 0 = 7 Hz high, 1 = 7 Hz low, …, 7 = 12 Hz low.
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -86,6 +87,17 @@ struct GridResult {
 GridResult grid_search(const Eigen::MatrixXd& features, const std::vector<bool>& is_high, const std::vector<int>& blocks,
                        const GridParams& params = {});
 
+// How calibration epochs are filtered before their windows are scored.
+//   causal     — the online decoder's filter, run forward over each trial from `lead_s` before
+//                flicker onset (primed with the first sample, as online), so the model is
+//                trained on the features it will see live. The default.
+//   zero_phase — method.md §3's offline choice: sosfiltfilt of each epoch with edge padding.
+// Measured on virtual subjects 1–5: zero-phase windows have ρ about 0.018 higher than the same
+// windows filtered causally, which moved every online d by −0.1 to −0.2 (README, issue 8).
+enum class EpochFilter { causal, zero_phase };
+const char* to_string(EpochFilter f);
+EpochFilter epoch_filter_from_string(const std::string& text);  // throws InvalidArgument
+
 // Feature extraction from calibration trials (method.md §3–5).
 struct FeatureParams {
   std::vector<double> frequencies_hz{7.0, 8.0, 9.0, 12.0};  // class_index 0..3
@@ -100,6 +112,9 @@ struct FeatureParams {
   double bandpass_high_hz = 60.0;
   double notch_hz = 50.0;       // ≤ 0 disables the notch
   double notch_q = 35.0;
+  EpochFilter epoch_filter = EpochFilter::causal;
+  double lead_s = 0.0;          // each trial starts this long before flicker onset (filter
+                                // warm-up only: no window uses it), >= 0
 };
 
 // The online decoder that computes the same features from a live stream of n_channels.
@@ -125,11 +140,11 @@ struct FeatureSet {
   std::vector<int> blocks() const;     // n_correct
 };
 
-// Sliding windows per trial: starts latency + k·step for k = 0, 1, … while the window ends
-// within both trial_s of stimulus time and the recorded samples. Each trial is filtered
-// zero-phase (band-pass + notch, sosfiltfilt) before windowing.
-// trials: n_trials × (n_channels, n_samples), starting at flicker onset; stimulus_indices 0..7;
-// blocks: any integers naming the block of each trial.
+// Sliding windows per trial: starts lead + latency + k·step for k = 0, 1, … while the window
+// ends within both trial_s of stimulus time and the recorded samples. Each trial (lead
+// included) is filtered (band-pass + notch) as params.epoch_filter says before windowing.
+// trials: n_trials × (n_channels, n_samples), starting lead_s before flicker onset;
+// stimulus_indices 0..7; blocks: any integers naming the block of each trial.
 FeatureSet extract_features(const std::vector<Eigen::MatrixXd>& trials, const std::vector<int>& stimulus_indices,
                             const std::vector<int>& blocks, const FeatureParams& params = {});
 
