@@ -39,7 +39,7 @@ TrialRow row(const std::string& subject, const std::string& method, const std::s
   return r;
 }
 
-// Three subjects; subject B has no multi-target hit with DV.
+// Three subjects; subject B's multi-target trial with DV fails.
 std::vector<TrialRow> table() {
   std::vector<TrialRow> t;
   const double scale[] = {1.0, 1.2, 0.9};
@@ -74,8 +74,21 @@ TEST(StudyAnalysis, PerSubjectValues_FollowTheMetricDefinitions) {
   EXPECT_DOUBLE_EQ(a.metric("tracking_error_mm").mean[0], 1.0);
 }
 
+TEST(StudyAnalysis, FailedMultiTargetTrial_CountsAsTheTimeLimit) {
+  // Leaving it out would make the method that fails most look fastest.
+  const auto& mrt = analyse(table()).metric("multi_reaching_time_s");
+  EXPECT_DOUBLE_EQ(mrt.values(1, 2), 200.0);
+  EXPECT_EQ(mrt.n_complete, 3);
+  EXPECT_DOUBLE_EQ(mrt.mean[2], (4 * 28 * 1.0 + 200.0 + 4 * 28 * 0.9) / 3);
+  AnalysisParams p;
+  p.multi_time_limit_s = 150.0;
+  EXPECT_DOUBLE_EQ(analyse(table(), p).metric("multi_reaching_time_s").values(1, 2), 150.0);
+}
+
 TEST(StudyAnalysis, SubjectWithoutAValue_IsLeftOutOfThatMetricsTestsOnly) {
-  const Analysis a = analyse(table());
+  auto t = table();
+  std::erase_if(t, [](const TrialRow& r) { return r.subject == "B" && r.method == "dv" && r.task == "multi"; });
+  const Analysis a = analyse(t);
   const auto& mrt = a.metric("multi_reaching_time_s");
   EXPECT_TRUE(std::isnan(mrt.values(1, 2)));
   EXPECT_EQ(mrt.n_complete, 2);

@@ -51,7 +51,7 @@ struct Def {
   std::function<double(const Cell&)> value;
 };
 
-std::vector<Def> definitions() {
+std::vector<Def> definitions(const AnalysisParams& params) {
   auto collect = [](const std::vector<const TrialRow*>& rows, auto f) {
     std::vector<double> v;
     for (const TrialRow* r : rows)
@@ -66,8 +66,13 @@ std::vector<Def> definitions() {
        [=](const Cell& c) { return collect(c.single_final(), [](const TrialRow& r) -> O { return r.final_distance_px; }); }},
       {"single_last4_distance_px", "Single target: distance of the last 4 positions", "px",
        [=](const Cell& c) { return collect(c.single_final(), [](const TrialRow& r) -> O { return r.last4_distance_px; }); }},
-      {"multi_reaching_time_s", "Multi target: reaching time", "s",
-       [=](const Cell& c) { return collect(c.multi, [](const TrialRow& r) -> O { return r.status == "hit" ? r.reaching_time_s : O{}; }); }},
+      {"multi_reaching_time_s", "Multi target: reaching time (a failed trial counts as the limit)", "s",
+       [=](const Cell& c) {
+         return collect(c.multi, [&](const TrialRow& r) -> O {
+           if (r.status == "failed") return params.multi_time_limit_s;
+           return r.status == "hit" ? r.reaching_time_s : O{};
+         });
+       }},
       {"multi_last4_distance_px", "Multi target: distance of the last 4 positions", "px",
        [=](const Cell& c) { return collect(c.multi, [](const TrialRow& r) -> O { return r.last4_distance_px; }); }},
       {"deceleration_success", "Successful deceleration (single-target hits)", "fraction",
@@ -101,7 +106,7 @@ const MetricResult& Analysis::metric(const std::string& key) const {
   throw InvalidArgument("metric", "'" + key + "'", "a key of Analysis::metrics");
 }
 
-Analysis analyse(const std::vector<TrialRow>& trials) {
+Analysis analyse(const std::vector<TrialRow>& trials, const AnalysisParams& params) {
   if (trials.empty()) throw InvalidArgument("trials", "an empty table", "at least one trial");
   Analysis a;
   a.n_trials = static_cast<int>(trials.size());
@@ -122,7 +127,7 @@ Analysis analyse(const std::vector<TrialRow>& trials) {
     (r.task == "single" ? c.single : c.multi).push_back(&r);
   }
   const int n = static_cast<int>(a.subjects.size()), k = static_cast<int>(methods().size());
-  for (const Def& def : definitions()) {
+  for (const Def& def : definitions(params)) {
     MetricResult mr;
     mr.key = def.key;
     mr.label = def.label;

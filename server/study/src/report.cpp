@@ -523,7 +523,7 @@ std::string report_markdown(const ReportInputs& in, const Analysis& a) {
   };
   const std::vector<T> tables = {
       {"Table I — single target: mean distance of the last 4 positions (px)", "single_last4_distance_px"},
-      {"Table II — multi target: reaching time (s, trials that hit all 3 targets)", "multi_reaching_time_s"},
+      {"Table II — multi target: reaching time (s; a trial that missed a target counts as the 200 s limit)", "multi_reaching_time_s"},
       {"Table III — multi target: mean distance of the last 4 positions (px)", "multi_last4_distance_px"},
       {"Single target: reaching time (s, hits) — Fig. 10", "single_reaching_time_s"},
       {"Single target: final distance (px) — Fig. 10", "single_final_distance_px"},

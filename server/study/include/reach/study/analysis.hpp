@@ -47,8 +47,15 @@ struct Analysis {
   const MetricResult& metric(const std::string& key) const;  // throws InvalidArgument("metric", ...)
 };
 
+struct AnalysisParams {
+  // A failed multi-target trial ran out of time: its reaching time counts as this limit
+  // (right-censored) instead of being left out, which would make the method that fails most
+  // look fastest (method.md §9: 3 targets within 200 s).
+  double multi_time_limit_s = 200.0;
+};
+
 // trials: any order; rows with status "aborted" are counted and ignored. Throws
 // InvalidArgument("trials", ...) for an empty table.
-Analysis analyse(const std::vector<TrialRow>& trials);
+Analysis analyse(const std::vector<TrialRow>& trials, const AnalysisParams& params = {});
 
 }  // namespace reach::study
