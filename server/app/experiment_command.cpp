@@ -29,6 +29,7 @@ struct ExperimentArgs {
   bool json = false, quiet = false;
   int jobs = 2;
   double window_s = 1.0;
+  std::string epoch_filter = "causal";
   std::string from_trials;  // analyse this trials.csv instead of simulating
 };
 
@@ -55,6 +56,7 @@ int run(const ExperimentArgs& a) {
   cfg.seed = a.seed;
   cfg.jobs = a.jobs;
   cfg.window_s = a.window_s;
+  cfg.epoch_filter = a.epoch_filter;
   cfg.keep_steps = !a.out.empty();
   cfg.validate();
   const bool tty = isatty(STDERR_FILENO) && !a.quiet;
@@ -72,7 +74,7 @@ int run(const ExperimentArgs& a) {
   study::ReportInputs in;
   in.provenance = "Virtual cohort: subjects 1–" + std::to_string(a.subjects) + " of the default cohort, seed " +
                   std::to_string(a.seed) + ", decoder window " + study::number(a.window_s) +
-                  " s; simulated clocks and the simulated UR5 (`reach experiment`). Simulated experiment time " +
+                  " s, " + a.epoch_filter + " calibration epochs; simulated clocks and the simulated UR5 (`reach experiment`). Simulated experiment time " +
                   std::to_string(static_cast<long long>(result.experiment_time_s() / 60.0 + 0.5)) + " min.";
   in.subjects = result.all_subjects();
   in.trials = result.all_trials();
@@ -110,6 +112,10 @@ Runner add_experiment_command(CLI::App& app) {
   cmd->add_option("--out", args->out, "Directory for report.md, CSVs and figures (none: print only)");
   cmd->add_option("--jobs", args->jobs, "Worker threads (results do not depend on it)")->capture_default_str();
   cmd->add_option("--window", args->window_s, "Decoder window d, seconds (0.5-4)")->capture_default_str();
+  cmd->add_option("--epoch-filter", args->epoch_filter,
+                  "Calibration epochs filtered causal (as online) or zero_phase (method.md section 3)")
+      ->check(CLI::IsMember({"causal", "zero_phase"}))
+      ->capture_default_str();
   cmd->add_option("--from-trials", args->from_trials,
                   "Analyse this trials.csv (any source, e.g. recorded sessions) instead of simulating; prints the JSON summary");
   cmd->add_flag("--json", args->json, "Print the summary as one JSON object");

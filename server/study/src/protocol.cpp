@@ -9,6 +9,7 @@
 
 #include "reach/calib/protocol.hpp"
 #include "reach/calib/train.hpp"
+#include "reach/core/brightness.hpp"
 #include "reach/core/errors.hpp"
 #include "reach/core/gmm.hpp"
 #include "reach/eeg/virtual_subject.hpp"
@@ -53,6 +54,7 @@ void StudyConfig::validate() const {
   require_within("window_s", window_s, 0.5, 4.0);
   require_within("single_targets", single_targets, 1, 100);
   require_within("multi_trials", multi_trials, 1, 100);
+  core::epoch_filter_from_string(epoch_filter);  // throws InvalidArgument naming it
 }
 
 std::array<core::ControlMethod, 3> method_order(std::uint64_t seed, int subject_index) {
@@ -96,6 +98,7 @@ SubjectData run_subject(const StudyConfig& config, int index) {
   out.experiment_time_s += calib_clock.now_s();
   calib::TrainParams tp;
   tp.features.window_s = config.window_s;
+  tp.features.epoch_filter = core::epoch_filter_from_string(config.epoch_filter);
   tp.created_utc = "1970-01-01T00:00:00Z";  // fixed: the result must not depend on the date
   const calib::TrainResult trained = calib::train_from_recording(rec, tp);
   const calib::CalibrationModel& model = trained.model;

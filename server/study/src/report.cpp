@@ -459,7 +459,7 @@ std::string report_markdown(const ReportInputs& in, const Analysis& a) {
     md << "- Successful deceleration of the proposed method: paper 87.5 %, ours " << pct(d);
     if (std::isfinite(chance))
       md << "; chance (each subject's share of proposed steps below v_cons, to the 4th power, averaged) " << pct(chance)
-         << " — well above chance: " << said(d > 2 * chance);
+         << "; paper-like means well above chance (more than twice it) and above 50 %: " << said(d > 2 * chance && d > 0.5);
     md << ".\n";
   }
   {

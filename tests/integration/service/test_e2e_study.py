@@ -112,10 +112,10 @@ def main(reach):
                 check(len(hits) >= 5, "%s single: only %d of 8 targets hit" % (method, len(hits)))
                 if method == "proposed":
                     # Issue 6 asks for the proposed method's last 4 speeds below v_cons in most
-                    # trials (the paper: 87.5 %). On the virtual subjects it is not so (about 1 in
-                    # 4: brightness accuracy 58 % for this subject, and v_cons = f_h(d_m) is within
-                    # 0.01 px/s of v_m); the cause is issue 8's to find. Measured and printed here,
-                    # not asserted, so this test keeps checking what the service itself must do.
+                    # trials (the paper: 87.5 %). On virtual subject 1 it is 4 of 8: its brightness
+                    # model is at chance (54.6 %, the cohort's weakest), and across the cohort it is
+                    # 43 % (README, "The paper's study": why). Measured and printed here, not
+                    # asserted, so this test keeps checking what the service itself must do.
                     check(all(t["metrics"]["deceleration_success"] is not None for t in hits if t["metrics"]["n_steps"] >= 4),
                           "proposed: deceleration_success missing")
                     decel = [t for t in hits if t["metrics"]["deceleration_success"]]

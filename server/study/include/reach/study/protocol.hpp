@@ -23,6 +23,7 @@ struct StudyConfig {
   std::uint64_t seed = 1;         // method orders, targets, calibration orders, EEG noise
   int jobs = 2;                   // worker threads (subjects in parallel)
   double window_s = 1.0;          // decoder window d
+  std::string epoch_filter = "causal";  // calibration epochs: "causal" or "zero_phase" (core::EpochFilter)
   int single_targets = 8;
   int multi_trials = 3;
   bool keep_steps = true;         // the step table (figures, steps.csv)
