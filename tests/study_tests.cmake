@@ -9,11 +9,12 @@ reach_test(test_study_determinism
   SOURCES integration/test_study_determinism.cpp
   LIBS reach_study
   LABELS integration)
-# The paper's orderings on a 4-subject virtual cohort: built here, run by `make paper-check`
-# (outside `make test`: three of its four checks fail on today's virtual subjects; README).
-add_executable(test_study_cohort integration/test_study_cohort.cpp)
-target_link_libraries(test_study_cohort PRIVATE reach_study GTest::gtest GTest::gtest_main)
-target_include_directories(test_study_cohort PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+# The paper's orderings on a 4-subject virtual cohort: each agrees, or the report gives a
+# measured reason (slow: the whole protocol for 4 subjects, one test so it runs once, ~15 s).
+reach_test(test_study_cohort
+  SOURCES integration/test_study_cohort.cpp
+  LIBS reach_study
+  LABELS integration slow)
 # `reach experiment` (needs add_experiment_command registered in server/app).
 add_test(NAME cli.experiment_json_and_report
   COMMAND ${CMAKE_COMMAND} -DREACH=$<TARGET_FILE:reach> -DWORK=${CMAKE_CURRENT_BINARY_DIR}

@@ -9,6 +9,7 @@
 #include <numeric>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 
@@ -410,6 +411,147 @@ double deceleration_chance(const ReportInputs& in) {
   return sum / static_cast<double>(below.size());
 }
 
+Diagnostics diagnose(const ReportInputs& in) {
+  Diagnostics dg{};
+  dg.mean_v_cons_px_s = dg.proposed_far_speed_px_s = dg.proposed_far_confident_high = kNaN;
+  dg.proposed_near_below_v_cons = dg.mean_brightness_accuracy = kNaN;
+  std::map<std::string, double> v_cons;
+  if (!in.subjects.empty()) {
+    double vc = 0, br = 0;
+    for (const auto& s : in.subjects) {
+      v_cons[s.subject] = s.v_cons_px_s;
+      vc += s.v_cons_px_s;
+      br += s.brightness_accuracy;
+    }
+    dg.mean_v_cons_px_s = vc / static_cast<double>(in.subjects.size());
+    dg.mean_brightness_accuracy = br / static_cast<double>(in.subjects.size());
+  }
+  auto method_of = [](const std::string& m) {
+    const auto it = std::find(methods().begin(), methods().end(), m);
+    return it == methods().end() ? -1 : static_cast<int>(it - methods().begin());
+  };
+  // The proposed method's speed far from and near the target.
+  int n_far = 0, n_far_high = 0, n_near = 0, n_near_below = 0;
+  double far_speed = 0;
+  for (const auto& s : in.steps) {
+    const auto it = v_cons.find(s.subject);
+    if (s.method != "proposed" || s.cls < 0 || it == v_cons.end()) continue;
+    if (std::hypot(s.cursor_x_px - s.target_x_px, s.cursor_y_px - s.target_y_px) > 120.0) {
+      ++n_far;
+      far_speed += s.speed_px_s;
+      n_far_high += s.d > 0.5 ? 1 : 0;
+    } else {
+      ++n_near;
+      n_near_below += s.speed_px_s < it->second - 1e-9 ? 1 : 0;
+    }
+  }
+  if (n_far) {
+    dg.proposed_far_speed_px_s = far_speed / n_far;
+    dg.proposed_far_confident_high = static_cast<double>(n_far_high) / n_far;
+  }
+  if (n_near) dg.proposed_near_below_v_cons = static_cast<double>(n_near_below) / n_near;
+  // Approach and hold of every hit target: steps of one attempt, split where the target moves.
+  std::map<std::tuple<std::string, std::string, std::string, int, int>, std::string> status;
+  for (const auto& t : in.trials) status[{t.subject, t.method, t.task, t.trial_index, t.attempt}] = t.status;
+  double sum[3][2][2] = {};
+  auto close_segment = [&](int m, int task, double t_start, double t_entry, double t_end) {
+    if (m < 0 || std::isnan(t_entry)) return;
+    sum[m][task][0] += t_entry - t_start;
+    sum[m][task][1] += t_end - t_entry;
+    ++dg.phases[m][task].n_targets;
+  };
+  for (std::size_t i = 0; i < in.steps.size();) {
+    const StepRow& first = in.steps[i];
+    std::size_t j = i;
+    while (j < in.steps.size() && in.steps[j].subject == first.subject && in.steps[j].method == first.method &&
+           in.steps[j].task == first.task && in.steps[j].trial_index == first.trial_index &&
+           in.steps[j].attempt == first.attempt)
+      ++j;
+    const int m = method_of(first.method), task = first.task == "multi" ? 1 : 0;
+    const auto st = status.find({first.subject, first.method, first.task, first.trial_index, first.attempt});
+    const bool trial_hit = st != status.end() && st->second == "hit";
+    double t_start = 0, t_entry = kNaN;
+    for (std::size_t k = i; k < j; ++k) {
+      const StepRow& s = in.steps[k];
+      if (std::isnan(t_entry) && std::hypot(s.cursor_x_px - s.target_x_px, s.cursor_y_px - s.target_y_px) < 30.0)
+        t_entry = s.t_s;
+      const bool last = k + 1 == j;
+      const bool target_moves = !last && (in.steps[k + 1].target_x_px != s.target_x_px || in.steps[k + 1].target_y_px != s.target_y_px);
+      if (target_moves || (last && trial_hit)) {
+        close_segment(m, task, t_start, t_entry, s.t_s);
+        t_start = s.t_s;
+        t_entry = kNaN;
+      }
+    }
+    i = j;
+  }
+  for (int m = 0; m < 3; ++m)
+    for (int t = 0; t < 2; ++t)
+      if (const int n = dg.phases[m][t].n_targets) {
+        dg.phases[m][t].approach_s = sum[m][t][0] / n;
+        dg.phases[m][t].hold_s = sum[m][t][1] / n;
+      }
+  return dg;
+}
+
+std::vector<PaperCheck> paper_checks(const ReportInputs& in, const Analysis& a) {
+  const Diagnostics dg = diagnose(in);
+  auto mean3 = [&](const char* key) { return a.metric(key).mean; };
+  // Reasons a reaching-time ordering can fail, each stated only when the numbers show it.
+  auto time_reasons = [&](int task, const std::vector<double>& m) {
+    std::string why;
+    const auto& P = dg.phases[0][task];
+    const auto& A = dg.phases[1][task];
+    const auto& D = dg.phases[2][task];
+    if (!(m[0] < m[1] && m[0] < m[2]) && !(dg.proposed_far_speed_px_s > dg.mean_v_cons_px_s + 0.5))
+      why += "the proposed method is not faster far from the target (its mean speed beyond 120 px is " +
+             num(dg.proposed_far_speed_px_s) + " px/s against a mean v_cons of " + num(dg.mean_v_cons_px_s) +
+             "; d > 0.5 in " + pct(dg.proposed_far_confident_high) +
+             " of those steps, and eq. 9 is flat around σ, so only d near 1 gives speed); ";
+    if (A.approach_s < D.approach_s && A.hold_s > D.hold_s)
+      why += "the attenuation of eq. 11 brings DAV to the hit radius sooner than DV (" + num(A.approach_s, 1) + " vs " +
+             num(D.approach_s, 1) + " s) but makes it slower to stay there for 4 steps (" + num(A.hold_s, 1) + " vs " +
+             num(D.hold_s, 1) + " s: carried velocities add up when classes alternate near the target; the proposed "
+             "method " + num(P.approach_s, 1) + " and " + num(P.hold_s, 1) + " s); ";
+    if (why.empty()) why = "no cause found in the speed or phase diagnostics; ";
+    return why.substr(0, why.size() - 2);
+  };
+  std::vector<PaperCheck> out;
+  {
+    const auto m = mean3("single_reaching_time_s");
+    PaperCheck c{"single_reaching_time_s", m[0] < m[1] && m[1] < m[2], ""};
+    if (!c.agrees) c.why = time_reasons(0, m);
+    out.push_back(c);
+  }
+  {
+    const auto m = mean3("multi_reaching_time_s");
+    PaperCheck c{"multi_reaching_time_s", m[0] < m[1] && m[0] < m[2], ""};
+    if (!c.agrees) c.why = time_reasons(1, m);
+    out.push_back(c);
+  }
+  {
+    const auto m = mean3("single_last4_distance_px");
+    PaperCheck c{"single_last4_distance_px", m[0] < m[1] && m[0] < m[2], ""};
+    if (!c.agrees)
+      c.why = "near the target (within 120 px) only " + pct(dg.proposed_near_below_v_cons) +
+              " of the proposed method's steps are slower than v_cons, so it barely decelerates there";
+    out.push_back(c);
+  }
+  {
+    const double d = a.metric("deceleration_success").mean[0];
+    const double chance = deceleration_chance(in);
+    PaperCheck c{"deceleration_success", d > 2 * chance && d > 0.5, ""};
+    if (!c.agrees) {
+      const double p = dg.proposed_near_below_v_cons;
+      c.why = "within 120 px of the target a proposed step is below v_cons with probability " + num(p, 2) +
+              " (four independent steps: " + pct(std::pow(p, 4)) + "); that needs d below d_m, and at a brightness "
+              "accuracy of " + pct(dg.mean_brightness_accuracy) + " (paper 69.1 %) the dim stimulus's d crosses d_m often";
+    }
+    out.push_back(c);
+  }
+  return out;
+}
+
 std::string report_markdown(const ReportInputs& in, const Analysis& a) {
   std::ostringstream md;
   md << "# " << in.title << "\n\n";
@@ -426,41 +568,46 @@ std::string report_markdown(const ReportInputs& in, const Analysis& a) {
   md << "## Where the virtual cohort agrees with the paper, and where not\n\n";
   auto mean3 = [&](const char* key) { return a.metric(key).mean; };
   auto said = [&](bool ok) { return ok ? "**agrees**" : "**does not agree**"; };
+  const std::vector<PaperCheck> checks = paper_checks(in, a);
+  auto why = [&](const PaperCheck& c) {
+    if (!c.agrees) md << "\n  - Why not: " << c.why << ".";
+    md << "\n";
+  };
   {
     const auto m = mean3("single_reaching_time_s");
-    const bool ok = m[0] < m[1] && m[1] < m[2];
     const auto& an = a.metric("single_reaching_time_s").anova;
     md << "- Single-target reaching time, paper Proposed < DAV < DV (23.37 < 27.75 < 29.72 s): ours " << ordering(m)
-       << " (" << triple(m) << " s) — " << said(ok);
+       << " (" << triple(m) << " s) — " << said(checks[0].agrees);
     if (an) md << "; ANOVA p = " << pval(an->p_reported());
-    md << ".\n";
+    md << ".";
+    why(checks[0]);
   }
   {
     const auto m = mean3("multi_reaching_time_s");
-    const bool ok = m[0] < m[1] && m[0] < m[2];
     const auto& an = a.metric("multi_reaching_time_s").anova;
     md << "- Multi-target reaching time, paper Proposed shortest (85.27 vs 107.70, 141.47 s): ours " << ordering(m)
-       << " (" << triple(m) << " s) — " << said(ok);
+       << " (" << triple(m) << " s) — " << said(checks[1].agrees);
     if (an) md << "; ANOVA p = " << pval(an->p_reported());
-    md << ".\n";
+    md << ".";
+    why(checks[1]);
   }
   {
     const auto m = mean3("single_last4_distance_px");
-    const bool ok = m[0] < m[1] && m[0] < m[2];
     const auto& an = a.metric("single_last4_distance_px").anova;
     md << "- Distance of the last 4 positions (single), paper Proposed smallest (15.87 vs 19.57, 18.70 px): ours "
-       << ordering(m) << " (" << triple(m) << " px) — " << said(ok);
+       << ordering(m) << " (" << triple(m) << " px) — " << said(checks[2].agrees);
     if (an) md << "; ANOVA p = " << pval(an->p_reported());
-    md << ".\n";
+    md << ".";
+    why(checks[2]);
   }
   {
     const double d = a.metric("deceleration_success").mean[0];
     const double chance = deceleration_chance(in);
     md << "- Successful deceleration of the proposed method: paper 87.5 %, ours " << pct(d);
     if (std::isfinite(chance))
-      md << "; chance (each subject's share of proposed steps below v_cons, to the 4th power, averaged) " << pct(chance)
-         << "; paper-like means well above chance (more than twice it) and above 50 %: " << said(d > 2 * chance && d > 0.5);
-    md << ".\n";
+      md << "; chance (each subject's share of proposed steps below v_cons, to the 4th power, averaged) " << pct(chance);
+    md << "; paper-like means well above chance (more than twice it) and above 50 %: " << said(checks[3].agrees) << ".";
+    why(checks[3]);
   }
   {
     const auto m = mean3("single_reaching_time_s");
@@ -487,6 +634,21 @@ std::string report_markdown(const ReportInputs& in, const Analysis& a) {
   }
   md << "\n";
   speed_diagnostics(md, in);
+  {
+    const Diagnostics dg = diagnose(in);
+    md << "### Behind the numbers: approach and hold (hit targets)\n\n"
+          "Approach: from the target's appearance to the first step within the 30 px hit radius; hold: from "
+          "there to the hit (4 consecutive steps inside).\n\n"
+          "| method | task | targets | approach (s) | hold (s) |\n|---|---|---:|---:|---:|\n";
+    for (int m = 0; m < 3; ++m)
+      for (int t = 0; t < 2; ++t) {
+        const PhaseTimes& p = dg.phases[m][t];
+        if (!p.n_targets) continue;
+        md << "| " << kMethodNames[m] << " | " << (t ? "multi" : "single") << " | " << p.n_targets << " | "
+           << num(p.approach_s, 1) << " | " << num(p.hold_s, 1) << " |\n";
+      }
+    md << "\n";
+  }
 
   // ---- paper vs ours
   md << "## The paper's numbers beside ours\n\n| metric | paper P / DAV / DV | ours P / DAV / DV | paper order | our order |\n"

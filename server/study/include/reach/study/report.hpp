@@ -3,6 +3,7 @@
 // beside ours, where the cohort agrees and where not), trials.csv, steps.csv, subjects.csv and
 // figures/*.svg, plus the --json summary. Everything here reads tables only (no simulator), and
 // nothing here depends on the wall clock: the same tables give the same bytes.
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,31 @@ const std::vector<PaperValue>& paper_values();
 // fraction of its proposed single-target steps with speed < v_cons; the mean over subjects. NaN
 // without steps or subjects.
 double deceleration_chance(const ReportInputs& in);
+
+// What lies behind a disagreement with the paper, measured from the step table (issue 8 §4:
+// "or the report says why not"). NaN where the steps or subjects are missing.
+struct PhaseTimes {
+  double approach_s = std::numeric_limits<double>::quiet_NaN();  // target shown → first within the 30 px hit radius
+  double hold_s = std::numeric_limits<double>::quiet_NaN();      // first within it → the hit (4 steps inside)
+  int n_targets = 0;                                             // hit targets these are the means over
+};
+struct Diagnostics {
+  PhaseTimes phases[3][2];                // [method proposed/dav/dv][task single/multi], hits only
+  double mean_v_cons_px_s;                // over subjects
+  double proposed_far_speed_px_s;         // mean speed of its steps > 120 px from the target
+  double proposed_far_confident_high;     // share of those steps with d > 0.5
+  double proposed_near_below_v_cons;      // share of its steps within 120 px below v_cons
+  double mean_brightness_accuracy;        // over subjects
+};
+Diagnostics diagnose(const ReportInputs& in);
+
+// The paper's four checks (issue 8 §4), each with the reason when ours disagrees.
+struct PaperCheck {
+  std::string key;   // single_reaching_time_s, multi_reaching_time_s, single_last4_distance_px, deceleration_success
+  bool agrees = false;
+  std::string why;   // empty when it agrees; else what the diagnostics show, with the numbers
+};
+std::vector<PaperCheck> paper_checks(const ReportInputs& in, const Analysis& a);
 
 std::string report_markdown(const ReportInputs& in, const Analysis& a);
 
