@@ -418,6 +418,40 @@ std::unique_ptr<Store> Store::open(const std::filesystem::path& file, const Stor
   return s;
 }
 
+std::unique_ptr<Store> Store::open_read_only(const std::filesystem::path& file, const StoreOptions& options) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec))
+    throw DbError("open_failed", "open " + file.string() + ": no such database file");
+  std::unique_ptr<Store> s(new Store());
+  s->impl_ = std::make_unique<Impl>(file.string());
+  Impl& im = *s->impl_;
+  try {
+    sqlite3_busy_timeout(im.conn.get(), options.busy_timeout_ms);
+    im.conn.exec("PRAGMA query_only = 1; PRAGMA foreign_keys = ON;", "open_pragmas");
+  } catch (const DbError& e) {
+    throw DbError("open_failed", "open " + file.string() + ": " + e.what());
+  }
+  int version = 0;
+  try {
+    auto u = im.q("SELECT COALESCE(MAX(version), 0) FROM schema_version", "schema_version");
+    u->step();
+    version = u->i32(0);
+  } catch (const DbError& e) {
+    throw DbError("schema_mismatch", file.string() + " has no schema_version table: not a reach database (" + e.what() + ")");
+  }
+  int newest = newest_migration();
+  if (!options.migrations_dir.empty()) {
+    const auto ms = detail::migrations_from_dir(options.migrations_dir);
+    newest = ms.empty() ? 0 : ms.back().version;
+  }
+  if (version != newest)
+    throw DbError("schema_mismatch", file.string() + " is at schema version " + std::to_string(version) +
+                                         "; this program reads version " + std::to_string(newest) +
+                                         " (open it once with `reach serve` to migrate)");
+  im.report.schema_version_before = im.report.schema_version = version;
+  return s;
+}
+
 const OpenReport& Store::open_report() const { return impl_->report; }
 int Store::schema_version() const { return impl_->report.schema_version; }
 

@@ -15,9 +15,11 @@
 
 #include "commands.hpp"
 #include "reach/core/errors.hpp"
+#include "reach/db/store.hpp"
 #include "reach/study/analysis.hpp"
 #include "reach/study/protocol.hpp"
 #include "reach/study/report.hpp"
+#include "study_from_store.hpp"
 
 namespace reach::app {
 namespace {
@@ -31,6 +33,7 @@ struct ExperimentArgs {
   double window_s = 1.0;
   std::string epoch_filter = "causal";
   std::string from_trials;  // analyse this trials.csv instead of simulating
+  std::string from_db;      // analyse the trials stored in this database instead of simulating
 };
 
 // The analysis alone, on a table of trials recorded anywhere (real people's sessions).
@@ -48,8 +51,26 @@ int analyse_file(const ExperimentArgs& a) {
   return 0;
 }
 
+// The analysis of what a server stored: real people's sessions, or experiments it ran. The file
+// is opened read-only, so a running server may keep using it.
+int analyse_store(const ExperimentArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto store = db::Store::open_read_only(a.from_db);
+  study::ReportInputs in = report_inputs_from_store(*store);
+  if (in.trials.empty()) throw DataError("no_trials", a.from_db + " holds no ended trial to analyse");
+  in.provenance = "Trials read from the database " + a.from_db + " (`reach experiment --from-db`).";
+  const study::Analysis analysis = study::analyse(in.trials);
+  if (!a.out.empty()) study::write_report(a.out, in, analysis);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << study::summary_json(analysis, wall).dump() << "\n";
+  return 0;
+}
+
 int run(const ExperimentArgs& a) {
+  if (!a.from_trials.empty() && !a.from_db.empty())
+    throw InvalidArgument("--from-db", "'" + a.from_db + "' with --from-trials", "one source of trials");
   if (!a.from_trials.empty()) return analyse_file(a);
+  if (!a.from_db.empty()) return analyse_store(a);
   const auto t0 = std::chrono::steady_clock::now();
   study::StudyConfig cfg;
   cfg.subjects = a.subjects;
@@ -118,6 +139,9 @@ Runner add_experiment_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--from-trials", args->from_trials,
                   "Analyse this trials.csv (any source, e.g. recorded sessions) instead of simulating; prints the JSON summary");
+  cmd->add_option("--from-db", args->from_db,
+                  "Analyse the trials stored in this reach database (real sessions, stored experiments; opened "
+                  "read-only) instead of simulating; prints the JSON summary");
   cmd->add_flag("--json", args->json, "Print the summary as one JSON object");
   cmd->add_flag("--quiet", args->quiet, "No progress bar");
   return [args] { return run(*args); };

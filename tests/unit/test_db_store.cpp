@@ -686,6 +686,35 @@ TEST_F(StoreTest, ReadOnly_WritesFailUnwritableReadsGoOn) {
   EXPECT_NO_THROW(store->insert_subject("B", ""));
 }
 
+TEST_F(StoreTest, OpenReadOnly_ReadsALiveFileWithoutRecoveringOrWriting) {
+  const auto a = store->insert_subject("A", "");
+  const auto ses = store->insert_session(a.id, std::nullopt, json::object());
+  store->set_session_state(ses.id, "running");
+  const auto t = store->insert_trial(make_trial(ses.id, a.id));
+  // The writer (a running server) keeps its connection; a reader must not abort its trial.
+  auto reader = Store::open_read_only(file);
+  EXPECT_EQ(reader->trial(t.id)->status, "running");
+  EXPECT_EQ(reader->session(ses.id)->state, "running");
+  EXPECT_EQ(reader->schema_version(), Store::newest_migration());
+  EXPECT_EQ(error_code_of([&] { reader->insert_subject("B", ""); }), "db.unwritable");
+  store->finish_trial(t.id, "hit", json::object(), 3.0);
+  EXPECT_EQ(reader->trial(t.id)->status, "hit");  // sees what the writer commits
+  EXPECT_EQ(error_code_of([&] { Store::open_read_only(dir.path / "missing.db"); }), "db.open_failed");
+  EXPECT_FALSE(fs::exists(dir.path / "missing.db"));
+}
+
+TEST_F(StoreTest, OpenReadOnly_OlderSchema_IsRefusedNamingBothVersions) {
+  store.reset();
+  raw_exec(file, "DELETE FROM schema_version WHERE version = " + std::to_string(Store::newest_migration()));
+  try {
+    Store::open_read_only(file);
+    FAIL() << "an older file was opened to read";
+  } catch (const DbError& e) {
+    EXPECT_EQ(e.code(), "db.schema_mismatch");
+    EXPECT_NE(std::string(e.what()).find(std::to_string(Store::newest_migration() - 1)), std::string::npos) << e.what();
+  }
+}
+
 // --- crash recovery ---------------------------------------------------------------------------
 TEST_F(StoreTest, Recovery_AfterAKilledProcess_AbortsWhatRanAndKeepsItsSteps) {
   store.reset();

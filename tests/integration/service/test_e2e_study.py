@@ -2,7 +2,10 @@
 calibrated on a virtual subject (pace fast), then a single-target session of 8 targets and a
 multi-target session run with each of the three methods (the same targets for each method), a
 WebSocket client watches one of them, and the trials are read back with their metrics."""
+import json
+import os
 import statistics
+import subprocess
 import time
 
 from reach_service import Server, check, receive_json, run, validate, wait_for
@@ -79,10 +82,13 @@ def main(reach):
         print("task    method    trials hits  mean reach s  last-4 px  slow at end  tracking mm")
         summary = srv.call("GET", "/api/v1/results/summary", op, params={"subject_id": subject["id"]}, expect=200,
                            schema="schemas/results-summary.json").json()
+        per_method_single = {}
         for (task, method), s in sorted(sessions.items()):
             trials = srv.call("GET", "/api/v1/trials", op, params={"session_id": s["id"], "limit": 500}, expect=200,
                               schema="schemas/trial-list.json").json()["items"]
             ended = [t for t in trials if t["status"] in ("hit", "failed")]
+            if task == "single":
+                per_method_single[method] = ended
             hits = [t for t in ended if t["status"] == "hit"]
             n_targets = 8 if task == "single" else 3
             check(len({t["index"] for t in ended}) == n_targets, "%s/%s: trials for %d targets, expected %d" % (
@@ -142,6 +148,20 @@ def main(reach):
             time.sleep(0.1)
         check(held() == [0.0], "sessions still in memory after they finished: %s" % held())
         check(srv.stop() == 0, "reach serve did not exit 0 on SIGTERM")
+
+        # The study's analysis of these sessions, read from the database (issue 8 §4).
+        out = subprocess.run([reach, "experiment", "--from-db", srv.db, "--out", srv.db + "-report"],
+                             capture_output=True, text=True, timeout=120)
+        check(out.returncode == 0, "reach experiment --from-db failed: %s" % out.stderr)
+        from_db = json.loads(out.stdout)
+        for method in METHODS:
+            hits = [t["metrics"]["reaching_time_s"] for t in per_method_single[method] if t["status"] == "hit"]
+            got = from_db["methods"][method]["single_reaching_time_s"]
+            check(abs(got - statistics.mean(hits)) < 1e-9, "%s: analysis %.6f s vs the trials' mean %.6f s" % (
+                method, got, statistics.mean(hits)))
+        md = open(os.path.join(srv.db + "-report", "report.md")).read()
+        # The subject's model is found through its sessions: its v_cons is in the calibration table.
+        check(("%.2f" % v_cons) in md, "report.md lacks the subject's v_cons %.2f" % v_cons)
     except Exception:
         print(srv.log())
         raise

@@ -2,6 +2,10 @@
 server; its progress comes over /ws/experiments/{id}, its sessions and trials are stored like
 any others (GET /trials, /results/summary), and its summary has the `reach experiment --json`
 shape. Here one subject (about 10 s)."""
+import json
+import os
+import subprocess
+
 from reach_service import Server, check, receive_json, run, validate, wait_for
 
 
@@ -40,6 +44,18 @@ def main(reach):
         res = srv.call("GET", "/api/v1/results/summary", tok, params={"subject_id": subject_id}, expect=200,
                        schema="schemas/results-summary.json").json()
         check(res["methods"]["proposed"]["single"]["n_trials"] >= 8, "summary %s" % res["methods"]["proposed"])
+        # The same analysis from the database (issue 8 §4: it reads the database, not the
+        # simulator), while the server still owns the file: the same numbers as the experiment's.
+        out = subprocess.run([reach, "experiment", "--from-db", srv.db, "--out", srv.db + "-report"],
+                             capture_output=True, text=True, timeout=120)
+        check(out.returncode == 0, "reach experiment --from-db failed: %s" % out.stderr)
+        from_db = json.loads(out.stdout)
+        check(from_db["methods"] == summary["methods"], "from the database %s\nvs the experiment's %s" % (
+            from_db["methods"], summary["methods"]))
+        check(from_db["anova"] == summary["anova"], "ANOVA differs: %s vs %s" % (from_db["anova"], summary["anova"]))
+        report = open(os.path.join(srv.db + "-report", "report.md")).read()
+        check("Trials read from the database" in report and "## Where the virtual cohort agrees" in report, "report.md")
+        srv.call("GET", "/api/v1/experiments/%d" % e["id"], tok, expect=200)  # the server is unaffected
         print("experiment: 1 subject, %d trials stored, proposed single reaching %.2f s, wall %.1f s" % (
             len(trials), summary["methods"]["proposed"]["single_reaching_time_s"], summary["wall_s"]))
         check(srv.stop() == 0, "exit code")

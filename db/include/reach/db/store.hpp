@@ -207,6 +207,11 @@ public:
   // embedded at build time, so the binary works from any directory).
   static std::unique_ptr<Store> open(const std::filesystem::path& file);
   static std::unique_ptr<Store> open(const std::filesystem::path& file, const StoreOptions& options);
+  // Opens an existing database to read it only (reports, `reach experiment --from-db`): no
+  // migration and no crash recovery (a running server may own the file), every write refused
+  // (query_only). Throws DbError("open_failed") when the file does not exist and
+  // DbError("schema_mismatch") when its schema version is not newest_migration().
+  static std::unique_ptr<Store> open_read_only(const std::filesystem::path& file, const StoreOptions& options = {});
   static int newest_migration();  // the schema version this program brings its files to
   ~Store();
   Store(const Store&) = delete;

@@ -1,0 +1,151 @@
+#include "study_from_store.hpp"
+
+#include <algorithm>
+#include <map>
+#include <optional>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "reach/db/store.hpp"
+
+namespace reach::app {
+namespace {
+
+using nlohmann::json;
+
+double number_or(const json& j, const char* key, double fallback) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number() ? it->get<double>() : fallback;
+}
+int integer_or(const json& j, const char* key, int fallback) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number_integer() ? it->get<int>() : fallback;
+}
+
+template <class T, class F> std::vector<T> all_pages(F&& page_of) {
+  std::vector<T> out;
+  db::PageRequest req;
+  req.limit = 500;
+  for (;;) {
+    db::Page<T> p = page_of(req);
+    out.insert(out.end(), std::make_move_iterator(p.items.begin()), std::make_move_iterator(p.items.end()));
+    if (!p.next) return out;
+    req.after_id = *p.next;
+  }
+}
+
+study::TrialRow trial_row(const db::Trial& t, const std::string& subject, int order) {
+  study::TrialRow r;
+  r.subject = subject;
+  r.method = t.method;
+  r.task = t.task;
+  r.order = order;
+  r.trial_index = t.index;
+  r.attempt = t.attempt;
+  r.status = t.status;
+  const json& m = t.metrics.is_object() ? t.metrics : json::object();
+  if (m.contains("reaching_time_s") && m["reaching_time_s"].is_number()) r.reaching_time_s = m["reaching_time_s"].get<double>();
+  r.final_distance_px = number_or(m, "final_distance_px", 0.0);
+  r.last4_distance_px = number_or(m, "last4_distance_px", 0.0);
+  if (m.contains("deceleration_success") && m["deceleration_success"].is_boolean())
+    r.deceleration_success = m["deceleration_success"].get<bool>();
+  r.failures = integer_or(m, "failures", 0);
+  r.targets_hit = integer_or(m, "targets_hit", 0);
+  r.n_steps = integer_or(m, "n_steps", 0);
+  r.tracking_error_mean_mm = number_or(m, "tracking_error_mean_mm", 0.0);
+  r.tracking_error_final_mm = number_or(m, "tracking_error_final_mm", 0.0);
+  r.tracking_error_mean_norm = number_or(m, "tracking_error_mean_norm", 0.0);
+  r.tracking_error_final_norm = number_or(m, "tracking_error_final_norm", 0.0);
+  return r;
+}
+
+study::StepRow step_row(const db::Step& s, const study::TrialRow& t) {
+  study::StepRow r;
+  r.subject = t.subject;
+  r.method = t.method;
+  r.task = t.task;
+  r.trial_index = t.trial_index;
+  r.attempt = t.attempt;
+  r.k = s.k;
+  r.t_s = s.t_s;
+  r.cls = s.cls;
+  r.d = s.d;
+  r.speed_px_s = s.speed_px_s;
+  r.vx_px_s = s.vx_px_s;
+  r.vy_px_s = s.vy_px_s;
+  r.cursor_x_px = s.cursor_x_px;
+  r.cursor_y_px = s.cursor_y_px;
+  r.target_x_px = s.target_x_px;
+  r.target_y_px = s.target_y_px;
+  r.tcp_x_mm = s.tcp_x_mm;
+  r.tcp_y_mm = s.tcp_y_mm;
+  r.tcp_z_mm = s.tcp_z_mm;
+  r.projected_x_mm = s.projected_x_mm;
+  r.projected_y_mm = s.projected_y_mm;
+  r.tracking_error_mm = s.tracking_error_mm;
+  r.rho = s.rho;
+  r.alpha = s.alpha;
+  return r;
+}
+
+}  // namespace
+
+study::ReportInputs report_inputs_from_store(db::Store& store) {
+  study::ReportInputs in;
+  const auto subjects = all_pages<db::Subject>([&](const db::PageRequest& p) { return store.subjects(p); });
+  for (const db::Subject& subj : subjects) {
+    const auto sessions = all_pages<db::Session>([&](const db::PageRequest& p) { return store.sessions(subj.id, p); });
+    // Method order: by the first session of each method (sessions come in ascending id).
+    std::vector<std::string> order;
+    std::optional<std::int64_t> model_id;
+    std::uint64_t subject_seed = 0;
+    for (const db::Session& s : sessions) {
+      const std::string method = s.config.value("method", std::string());
+      if (!method.empty() && std::find(order.begin(), order.end(), method) == order.end()) order.push_back(method);
+      if (!model_id && s.model_id) model_id = s.model_id;
+      const json source = s.config.value("source", json::object());
+      if (source.value("kind", std::string()) == "virtual" && source.contains("subject_seed") &&
+          source["subject_seed"].is_number_unsigned())
+        subject_seed = source["subject_seed"].get<std::uint64_t>();
+    }
+    db::TrialFilter f;
+    f.subject_id = subj.id;
+    const auto trials = all_pages<db::Trial>([&](const db::PageRequest& p) { return store.trials(f, p); });
+    bool any = false;
+    for (const db::Trial& t : trials) {
+      if (t.status == "running") continue;
+      const auto pos = std::find(order.begin(), order.end(), t.method);
+      const study::TrialRow row = trial_row(t, subj.code, static_cast<int>(pos - order.begin()));
+      for (const db::Step& s : store.steps(t.id)) in.steps.push_back(step_row(s, row));
+      in.trials.push_back(row);
+      any = true;
+    }
+    if (!any || !model_id) continue;  // no calibration table row without the model it used
+    const auto model = store.model(*model_id);
+    if (!model) continue;
+    study::SubjectRow sr;
+    sr.subject = subj.code;
+    sr.subject_seed = subject_seed;
+    for (const auto& m : order) sr.method_order += (sr.method_order.empty() ? "" : ",") + m;
+    const json& b = model->model.value("brightness", json::object());
+    const json& sp = model->model.value("speed", json::object());
+    sr.brightness_accuracy = number_or(b, "accuracy", 0.0);
+    sr.n_components = integer_or(b, "K", 0);
+    sr.sigma = number_or(b, "sigma", 0.0);
+    sr.d_m = number_or(sp, "d_m", 0.0);
+    sr.v_cons_px_s = number_or(sp, "v_cons_px_s", 0.0);
+    if (model->calibration_id)
+      if (const auto cal = store.calibration(*model->calibration_id); cal && cal->report.is_object()) {
+        sr.cca_accuracy = number_or(cal->report, "cca_accuracy", 0.0);
+        if (const auto it = cal->report.find("features"); it != cal->report.end() && it->is_object()) {
+          sr.n_high = static_cast<int>(it->value("high", json::array()).size());
+          sr.n_low = static_cast<int>(it->value("low", json::array()).size());
+        }
+      }
+    in.subjects.push_back(sr);
+  }
+  return in;
+}
+
+}  // namespace reach::app
