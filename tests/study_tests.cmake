@@ -2,8 +2,8 @@
 # a hand-made trial table, reproducibility of the simulated study, and the paper's orderings on
 # a small virtual cohort (slow).
 reach_test(test_study
-  SOURCES unit/test_study_stats.cpp unit/test_study_analysis.cpp
-  LIBS reach_study nlohmann_json::nlohmann_json
+  SOURCES unit/test_study_stats.cpp unit/test_study_analysis.cpp unit/test_study_png.cpp
+  LIBS reach_study nlohmann_json::nlohmann_json reach_opencv_decoding
   LABELS unit)
 reach_test(test_study_determinism
   SOURCES integration/test_study_determinism.cpp

@@ -62,7 +62,8 @@ TEST(StudyDeterminism, SameSeed_OneOrTwoThreads_BitIdenticalReportData) {
   const auto b = run_and_read(7, 2, "b");
   const auto c = run_and_read(7, 1, "c");
   ASSERT_GE(a.size(), 9u);  // report.md, 3 CSVs, ≥ 5 figures
-  for (const char* f : {"report.md", "trials.csv", "steps.csv", "subjects.csv", "figures/fig7_trajectories.svg"})
+  for (const char* f : {"report.md", "trials.csv", "steps.csv", "subjects.csv", "figures/fig7_trajectories.svg",
+                        "figures/fig7_trajectories.png"})
     EXPECT_TRUE(a.count(f)) << f;
   EXPECT_GT(a.at("steps.csv").size(), 1000u);
   for (const auto& [name, bytes] : a) {

@@ -127,7 +127,7 @@ void legend(svg::Canvas& c, double x, double y) {
   }
 }
 
-std::string fig5a(const ReportInputs& in) {
+svg::Canvas fig5a(const ReportInputs& in) {
   svg::Canvas c(520, 420);
   const Eigen::MatrixXd& h = in.features_high;
   const Eigen::MatrixXd& l = in.features_low;
@@ -146,10 +146,10 @@ std::string fig5a(const ReportInputs& in) {
   c.text(98, 60, "high brightness (" + std::to_string(h.rows()) + ")", 11, "start");
   c.circle(90, 72, 4, "#1f77b4");
   c.text(98, 76, "low brightness (" + std::to_string(l.rows()) + ")", 11, "start");
-  return c.str();
+  return c;
 }
 
-std::string fig5b(const ReportInputs& in) {
+svg::Canvas fig5b(const ReportInputs& in) {
   const auto& s = in.subjects;
   const double bw = 520.0 / std::max<std::size_t>(1, s.size());
   svg::Canvas c(640, 380);
@@ -168,10 +168,10 @@ std::string fig5b(const ReportInputs& in) {
   c.text(ax.px(0) + 4, ax.py(90.5) - 4, "paper CCA 90.5 %", 10, "start", 0, "#666");
   c.line(ax.px(0), ax.py(50), ax.px(static_cast<double>(s.size())), ax.py(50), "#000", 0.8, "2,2");
   c.text(ax.px(static_cast<double>(s.size())) - 4, ax.py(50) - 4, "brightness chance 50 %", 10, "end");
-  return c.str();
+  return c;
 }
 
-std::string fig7(const Shown& sh) {
+svg::Canvas fig7(const Shown& sh) {
   svg::Canvas c(980, 420);
   svg::Axes scr{60, 50, 530, 310, 0, 1060, 0, 620, true};
   scr.draw(c, "x (px)", "y (px)", "Fig. 7a  cursor, " + sh.subject + " single-target trial " + std::to_string(sh.trial + 1));
@@ -213,10 +213,10 @@ std::string fig7(const Shown& sh) {
     c.polyline(bx, by, svg::method_colour(j), 1, "4,3");
   }
   legend(c, 60, 405);
-  return c.str();
+  return c;
 }
 
-std::string fig8(const Shown& sh, double v_cons) {
+svg::Canvas fig8(const Shown& sh, double v_cons) {
   svg::Canvas c(980, 400);
   double t_max = 1, v_max = 40;
   for (const auto& rows : sh.per_method)
@@ -248,7 +248,7 @@ std::string fig8(const Shown& sh, double v_cons) {
     c.polyline(tx, vy, svg::method_colour(j), 1.2, "4,3");
   }
   legend(c, 60, 385);
-  return c.str();
+  return c;
 }
 
 void bar_panel(svg::Canvas& c, double left, double top, const MetricResult& m, const std::string& title) {
@@ -282,7 +282,7 @@ void bar_panel(svg::Canvas& c, double left, double top, const MetricResult& m, c
   }
 }
 
-std::string fig10(const Analysis& a) {
+svg::Canvas fig10(const Analysis& a) {
   const std::vector<std::pair<std::string, std::string>> panels = {
       {"single_reaching_time_s", "single: reaching time"},   {"single_final_distance_px", "single: final distance"},
       {"single_last4_distance_px", "single: last-4 distance"}, {"multi_reaching_time_s", "multi: reaching time"},
@@ -292,10 +292,10 @@ std::string fig10(const Analysis& a) {
   for (std::size_t i = 0; i < panels.size(); ++i)
     bar_panel(c, 70 + 290.0 * static_cast<double>(i % 3), 60 + 270.0 * static_cast<double>(i / 3), a.metric(panels[i].first),
               panels[i].second);
-  return c.str();
+  return c;
 }
 
-std::string fig11(const Analysis& a) {
+svg::Canvas fig11(const Analysis& a) {
   svg::Canvas c(900, 340);
   const MetricResult& dec = a.metric("deceleration_success");
   const MetricResult& fail = a.metric("failures");
@@ -326,7 +326,7 @@ std::string fig11(const Analysis& a) {
     c.text(x + bw / 2, bx.py(0) + 14, a.subjects[i], 9);
   }
   legend(c, 500, 325);
-  return c.str();
+  return c;
 }
 
 // What drives the speed of the proposed method: d and the speed of every decoded step, split by
@@ -732,12 +732,14 @@ std::string report_markdown(const ReportInputs& in, const Analysis& a) {
 
   // ---- figures
   md << "## Figures\n\n";
-  for (const auto& [name, body] : figures(in, a)) md << "![" << name << "](figures/" << name << ".svg)\n\n";
+  for (const auto& [name, body] : figures(in, a))
+    md << "![" << name << "](figures/" << name << ".png) ([SVG](figures/" << name << ".svg))\n\n";
   return md.str();
 }
 
-std::vector<std::pair<std::string, std::string>> figures(const ReportInputs& in, const Analysis& a) {
-  std::vector<std::pair<std::string, std::string>> out;
+namespace {
+std::vector<std::pair<std::string, svg::Canvas>> figure_canvases(const ReportInputs& in, const Analysis& a) {
+  std::vector<std::pair<std::string, svg::Canvas>> out;
   if (in.features_high.rows() + in.features_low.rows() > 0) out.emplace_back("fig5a_features", fig5a(in));
   if (!in.subjects.empty()) out.emplace_back("fig5b_accuracy", fig5b(in));
   if (const auto sh = shown_trial(in)) {
@@ -749,6 +751,13 @@ std::vector<std::pair<std::string, std::string>> figures(const ReportInputs& in,
   }
   out.emplace_back("fig10_metrics", fig10(a));
   out.emplace_back("fig11_deceleration_failures", fig11(a));
+  return out;
+}
+}  // namespace
+
+std::vector<std::pair<std::string, std::string>> figures(const ReportInputs& in, const Analysis& a) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& [name, canvas] : figure_canvases(in, a)) out.emplace_back(name, canvas.str());
   return out;
 }
 
@@ -773,7 +782,10 @@ void write_report(const std::string& dir, const ReportInputs& in, const Analysis
     write_subjects_csv(s, in.subjects);
     write_file(fs::path(dir) / "subjects.csv", s.str());
   }
-  for (const auto& [name, body] : figures(in, a)) write_file(fs::path(dir) / "figures" / (name + ".svg"), body);
+  for (const auto& [name, canvas] : figure_canvases(in, a)) {
+    write_file(fs::path(dir) / "figures" / (name + ".svg"), canvas.str());
+    svg::write_png(canvas, (fs::path(dir) / "figures" / (name + ".png")).string());
+  }
 }
 
 nlohmann::json summary_json(const Analysis& a, double wall_s) {

@@ -69,7 +69,7 @@ std::string report_markdown(const ReportInputs& in, const Analysis& a);
 // are left out.
 std::vector<std::pair<std::string, std::string>> figures(const ReportInputs& in, const Analysis& a);
 
-// Writes report.md, trials.csv, steps.csv, subjects.csv, figures/*.svg into dir (created).
+// Writes report.md, trials.csv, steps.csv, subjects.csv, figures/*.svg and the same figures as *.png into dir (created).
 // Throws Error("study.io", …) when a file cannot be written.
 void write_report(const std::string& dir, const ReportInputs& in, const Analysis& a);
 

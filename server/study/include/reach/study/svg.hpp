@@ -10,6 +10,17 @@ namespace reach::study::svg {
 std::string fmt(double v, int decimals = 2);   // fixed notation, "-0" printed as "0"
 std::string escape(const std::string& text);   // & < > "
 
+// One drawing primitive, kept so that a canvas can be rendered to a raster image as well.
+struct Op {
+  enum class Kind { line, polyline, rect, circle, text };
+  Kind kind = Kind::line;
+  std::vector<double> xs, ys;  // line: 2 points; polyline: its points; rect: x, y and x + w, y + h;
+                               // circle and text: 1 point (px, y down)
+  double r = 0, width = 1, size = 12, rotate = 0, opacity = 1;  // radius, stroke width, font size,
+                                                                // degrees, fill opacity
+  std::string fill, stroke, dash, text, anchor;                 // colours "#rgb"/"#rrggbb"/"none"
+};
+
 class Canvas {
 public:
   Canvas(double width, double height);
@@ -26,11 +37,18 @@ public:
   std::string str() const;  // the whole document
   double width() const { return w_; }
   double height() const { return h_; }
+  const std::vector<Op>& ops() const { return ops_; }
 
 private:
   double w_, h_;
   std::ostringstream body_;
+  std::vector<Op> ops_;
 };
+
+// The canvas rendered with OpenCV (anti-aliased, `scale` pixels per canvas px) and written as
+// PNG. Text is drawn in a Hershey font, which has no Greek or typographic characters: σ ρ α d_m
+// and the like are spelt in ASCII. Throws Error("study.io") when the file cannot be written.
+void write_png(const Canvas& canvas, const std::string& path, double scale = 2.0);
 
 // A plotting area at (left, top, width, height) px of a canvas over the data box
 // [x_min, x_max] × [y_min, y_max], y upwards unless y_down.
