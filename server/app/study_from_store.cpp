@@ -121,28 +121,42 @@ study::ReportInputs report_inputs_from_store(db::Store& store) {
       in.trials.push_back(row);
       any = true;
     }
-    if (!any || !model_id) continue;  // no calibration table row without the model it used
-    const auto model = store.model(*model_id);
-    if (!model) continue;
+    if (!any) continue;
+    // The calibration behind the sessions: the model they used and its calibration report, or
+    // (experiments the server ran store no model) the subject's newest finished calibration.
+    std::optional<db::Model> model = model_id ? store.model(*model_id) : std::nullopt;
+    std::optional<db::Calibration> cal;
+    if (model && model->calibration_id) cal = store.calibration(*model->calibration_id);
+    if (!model) {
+      for (const db::Calibration& c : all_pages<db::Calibration>([&](const db::PageRequest& p) { return store.calibrations(subj.id, p); }))
+        if (c.status == "done" && c.report.is_object()) cal = c;
+    }
+    if (!model && !cal) continue;  // nothing says what v_cons its sessions had
     study::SubjectRow sr;
     sr.subject = subj.code;
     sr.subject_seed = subject_seed;
     for (const auto& m : order) sr.method_order += (sr.method_order.empty() ? "" : ",") + m;
-    const json& b = model->model.value("brightness", json::object());
-    const json& sp = model->model.value("speed", json::object());
-    sr.brightness_accuracy = number_or(b, "accuracy", 0.0);
-    sr.n_components = integer_or(b, "K", 0);
-    sr.sigma = number_or(b, "sigma", 0.0);
-    sr.d_m = number_or(sp, "d_m", 0.0);
-    sr.v_cons_px_s = number_or(sp, "v_cons_px_s", 0.0);
-    if (model->calibration_id)
-      if (const auto cal = store.calibration(*model->calibration_id); cal && cal->report.is_object()) {
-        sr.cca_accuracy = number_or(cal->report, "cca_accuracy", 0.0);
-        if (const auto it = cal->report.find("features"); it != cal->report.end() && it->is_object()) {
-          sr.n_high = static_cast<int>(it->value("high", json::array()).size());
-          sr.n_low = static_cast<int>(it->value("low", json::array()).size());
-        }
-      }
+    const json report = cal && cal->report.is_object() ? cal->report : json::object();
+    if (model) {
+      const json b = model->model.value("brightness", json::object());
+      const json sp = model->model.value("speed", json::object());
+      sr.brightness_accuracy = number_or(b, "accuracy", 0.0);
+      sr.n_components = integer_or(b, "K", 0);
+      sr.sigma = number_or(b, "sigma", 0.0);
+      sr.d_m = number_or(sp, "d_m", 0.0);
+      sr.v_cons_px_s = number_or(sp, "v_cons_px_s", 0.0);
+    } else {  // the calibration report's keys (calib::report_to_json)
+      sr.brightness_accuracy = number_or(report, "brightness_accuracy", 0.0);
+      sr.n_components = integer_or(report, "K", 0);
+      sr.sigma = number_or(report, "sigma", 0.0);
+      sr.d_m = number_or(report, "d_m", 0.0);
+      sr.v_cons_px_s = number_or(report, "v_cons", 0.0);
+    }
+    sr.cca_accuracy = number_or(report, "cca_accuracy", 0.0);
+    if (const auto it = report.find("features"); it != report.end() && it->is_object()) {
+      sr.n_high = static_cast<int>(it->value("high", json::array()).size());
+      sr.n_low = static_cast<int>(it->value("low", json::array()).size());
+    }
     in.subjects.push_back(sr);
   }
   return in;

@@ -503,7 +503,8 @@ std::vector<PaperCheck> paper_checks(const ReportInputs& in, const Analysis& a) 
     const auto& P = dg.phases[0][task];
     const auto& A = dg.phases[1][task];
     const auto& D = dg.phases[2][task];
-    if (!(m[0] < m[1] && m[0] < m[2]) && !(dg.proposed_far_speed_px_s > dg.mean_v_cons_px_s + 0.5))
+    if (!(m[0] < m[1] && m[0] < m[2]) && std::isfinite(dg.proposed_far_speed_px_s) &&
+        std::isfinite(dg.mean_v_cons_px_s) && !(dg.proposed_far_speed_px_s > dg.mean_v_cons_px_s + 0.5))
       why += "the proposed method is not faster far from the target (its mean speed beyond 120 px is " +
              num(dg.proposed_far_speed_px_s) + " px/s against a mean v_cons of " + num(dg.mean_v_cons_px_s) +
              "; d > 0.5 in " + pct(dg.proposed_far_confident_high) +
@@ -532,7 +533,9 @@ std::vector<PaperCheck> paper_checks(const ReportInputs& in, const Analysis& a) 
   {
     const auto m = mean3("single_last4_distance_px");
     PaperCheck c{"single_last4_distance_px", m[0] < m[1] && m[0] < m[2], ""};
-    if (!c.agrees)
+    if (!c.agrees && !std::isfinite(dg.proposed_near_below_v_cons))
+      c.why = "no cause found: without the subjects' models (v_cons) the steps cannot be compared with v_cons";
+    else if (!c.agrees)
       c.why = "near the target (within 120 px) only " + pct(dg.proposed_near_below_v_cons) +
               " of the proposed method's steps are slower than v_cons, so it barely decelerates there";
     out.push_back(c);
@@ -541,7 +544,9 @@ std::vector<PaperCheck> paper_checks(const ReportInputs& in, const Analysis& a) 
     const double d = a.metric("deceleration_success").mean[0];
     const double chance = deceleration_chance(in);
     PaperCheck c{"deceleration_success", d > 2 * chance && d > 0.5, ""};
-    if (!c.agrees) {
+    if (!c.agrees && !std::isfinite(dg.proposed_near_below_v_cons)) {
+      c.why = "no cause found: without the subjects' models (v_cons) the steps cannot be compared with v_cons";
+    } else if (!c.agrees) {
       const double p = dg.proposed_near_below_v_cons;
       c.why = "within 120 px of the target a proposed step is below v_cons with probability " + num(p, 2) +
               " (four independent steps: " + pct(std::pow(p, 4)) + "); that needs d below d_m, and at a brightness "
