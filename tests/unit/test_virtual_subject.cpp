@@ -26,7 +26,7 @@ constexpr int kOz = 6, kPz = 0, kO1 = 5, kO2 = 7;
 // Only the SSVEP: exact measurements of the model.
 VirtualSubjectConfig ssvep_only() {
   VirtualSubjectConfig c;
-  c.pink = c.alpha = c.mains = c.sensor = c.artefacts = c.lapses = false;
+  c.pink = c.alpha = c.mains = c.sensor = c.artefacts = c.lapses = c.drift = false;
   return c;
 }
 
@@ -267,6 +267,44 @@ TEST(VirtualSubject, AttentionLapse_ScalesTheSsvepByLapseGain) {
   const double in = amplitude(c.data, kOz, 9.0, lapse->sample + delay + 256, lapse->sample + delay + 1024);
   const double before = amplitude(c.data, kOz, 9.0, lapse->sample - 768, lapse->sample);
   EXPECT_NEAR(in / before, 0.25, 0.01);
+}
+
+TEST(VirtualSubject, GainDrift_LogNormalWithUnitMeanPower_BrightVariesMoreInMicrovolts) {
+  // 1 s windows of a steady bright and a steady dim gaze with the same noise seed (the same
+  // drift): the log-amplitudes vary by ssvep_modulation, the mean power stays that without the
+  // drift, and the µV spread scales with the amplitude (the bright one's is the larger).
+  auto windows = [](int stimulus, bool drift) {
+    VirtualSubjectConfig cfg = ssvep_only();
+    cfg.drift = drift;
+    const Chunk c = run(cfg, gaze_from(0.0, stimulus), 400.0);
+    std::vector<double> a;
+    for (std::int64_t w = 2; w < 400; ++w) a.push_back(amplitude(c.data, kOz, 7.0, w * 512, (w + 1) * 512));
+    return a;
+  };
+  auto mean = [](const std::vector<double>& v, auto f) {
+    double s = 0;
+    for (double x : v) s += f(x);
+    return s / static_cast<double>(v.size());
+  };
+  const auto bright = windows(kUpHigh, true), dim = windows(kUpLow, true), fixed = windows(kUpHigh, false);
+  const double log_mean = mean(bright, [](double x) { return std::log(x); });
+  const double log_sd = std::sqrt(mean(bright, [&](double x) { return (std::log(x) - log_mean) * (std::log(x) - log_mean); }));
+  const double m = SubjectParams{}.ssvep_modulation;
+  // A 1 s window averages a process with a 0.8 s time constant: a little less spread.
+  EXPECT_GT(log_sd, 0.7 * m);
+  EXPECT_LT(log_sd, 1.05 * m);
+  const double power = mean(bright, [](double x) { return x * x; });
+  const double power_fixed = mean(fixed, [](double x) { return x * x; });
+  EXPECT_NEAR(power / power_fixed, 1.0, 0.15);  // 400 s of a 0.8 s process: ~±10 % of chance
+  auto sd = [&](const std::vector<double>& v) {
+    const double mu = mean(v, [](double x) { return x; });
+    return std::sqrt(mean(v, [&](double x) { return (x - mu) * (x - mu); }));
+  };
+  const double ratio = SubjectParams{}.brightness_ratio;
+  EXPECT_NEAR(sd(bright) / sd(dim), ratio, 0.02 * ratio);  // same gain sequence, scaled responses
+  EXPECT_NEAR(sd(fixed), 0.0, 1e-3 * mean(fixed, [](double x) { return x; }));
+  std::cout << "[ measured ] log-sd of 1 s amplitudes " << log_sd << ", power ratio " << power / power_fixed
+            << ", bright/dim spread " << sd(bright) / sd(dim) << "\n";
 }
 
 // ---- reproducibility -------------------------------------------------------------------------

@@ -131,6 +131,8 @@ void validate(const SubjectParams& p) {
   require_within("alpha_hz", p.alpha_hz, 1.0, 40.0);
   require_within("alpha_bandwidth_hz", p.alpha_bandwidth_hz, 0.05, 10.0);
   require_within("alpha_modulation", p.alpha_modulation, 0.0, 2.0);
+  require_within("ssvep_modulation", p.ssvep_modulation, 0.0, 2.0);
+  require_within("ssvep_modulation_hz", p.ssvep_modulation_hz, 1e-3, 10.0);
   require_within("mains_uv", p.mains_uv, 0.0, 1000.0);
   require_within("mains_hz", p.mains_hz, 1.0, 1000.0);
   require_within("sensor_uv", p.sensor_uv, 0.0, 1000.0);
@@ -361,6 +363,8 @@ struct VirtualSubject::Impl {
   Eigen::Matrix<double, kChannels, kChannels> pink_mix;
   double alpha_a1 = 0, alpha_a2 = 0, alpha_scale = 0, alpha_y1 = 0, alpha_y2 = 0;
   double env_a = 0, env_b = 0, env_s = 0;
+  Rng gain_rng;
+  double gain_a = 0, gain_b = 0, gain_s = 0;  // the SSVEP's slow log-normal gain
   Rotator mains_rot;
   std::int64_t next_blink = -1, blink_start = -1, blink_len = 0;
   double blink_amp = 0.0;
@@ -372,7 +376,7 @@ struct VirtualSubject::Impl {
   Impl(VirtualSubjectConfig c, std::shared_ptr<GazePolicy> p)
       : cfg(std::move(c)), policy(std::move(p)), fs(cfg.srate_hz),
         lapse_rng(cfg.noise_seed ^ 0x1A95E000ull), noise_rng(cfg.noise_seed),
-        event_rng(cfg.noise_seed ^ 0xA27EFAC7ull) {
+        event_rng(cfg.noise_seed ^ 0xA27EFAC7ull), gain_rng(cfg.noise_seed ^ 0x55E7A1E5ull) {
     const SubjectParams& sp = cfg.subject;
     delay = std::llround(sp.latency_s * fs);
     history.assign(static_cast<std::size_t>(delay + 1), Seen{});
@@ -427,6 +431,10 @@ struct VirtualSubject::Impl {
     alpha_scale = 1.0 / std::sqrt(var);
     env_a = std::exp(-2.0 * std::numbers::pi * 0.25 / fs);
     env_b = std::sqrt(1.0 - env_a * env_a);
+
+    gain_a = std::exp(-2.0 * std::numbers::pi * sp.ssvep_modulation_hz / fs);
+    gain_b = std::sqrt(1.0 - gain_a * gain_a);
+    gain_s = gain_rng.normal();  // start in the process's stationary distribution
 
     mains_rot.init(sp.mains_hz, fs);
 
@@ -531,6 +539,15 @@ struct VirtualSubject::Impl {
           resp.im += gain * c.im;
           uh = mul(uh, u);
         }
+      }
+      if (cfg.drift && sp.ssvep_modulation > 0) {
+        // Attention and arousal wax and wane: one slow log-normal gain of every response,
+        // E[gain²] = 1 (a bright response varies more in µV than a dim one, as in people).
+        gain_s = gain_a * gain_s + gain_b * gain_rng.normal();
+        const double m = sp.ssvep_modulation;
+        const double gain = std::exp(m * gain_s - m * m);
+        resp.re *= gain;
+        resp.im *= gain;
       }
     } else {
       for (auto& st : stims) st.rot.at(n);

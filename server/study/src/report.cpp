@@ -517,27 +517,65 @@ std::vector<PaperCheck> paper_checks(const ReportInputs& in, const Analysis& a) 
     if (why.empty()) why = "no cause found in the speed or phase diagnostics; ";
     return why.substr(0, why.size() - 2);
   };
+  // The pairs of the paper's ordering that ours reverses, each with its paired test: a reversal
+  // the subjects cannot tell apart (Holm p ≥ .05) is sampling noise, which is a reason too.
+  auto reversed_pairs = [&](const char* key, std::vector<std::pair<int, int>> paper_lt, const char* unit) {
+    const MetricResult& mr = a.metric(key);
+    std::string why;
+    for (const auto& [i, j] : paper_lt) {
+      if (mr.mean[static_cast<std::size_t>(i)] < mr.mean[static_cast<std::size_t>(j)]) continue;
+      const PairedT* t = nullptr;
+      for (const auto& pt : mr.pairwise)
+        if ((pt.a == i && pt.b == j) || (pt.a == j && pt.b == i)) t = &pt;
+      why += std::string(kMethodNames[i]) + " − " + kMethodNames[j] + " = " +
+             num(mr.mean[static_cast<std::size_t>(i)] - mr.mean[static_cast<std::size_t>(j)]) + " " + unit;
+      if (t && std::isfinite(t->p_holm) && t->p_holm >= 0.05)
+        why += ", which the " + std::to_string(t->n) + " subjects cannot tell from no difference (paired t, Holm p = " +
+               pval(t->p_holm) + ")";
+      else if (t && std::isfinite(t->p_holm))
+        why += " (paired t, Holm p = " + pval(t->p_holm) + ": a real difference)";
+      why += "; ";
+    }
+    return why;
+  };
+  auto indistinguishable = [](const std::string& why) { return why.find("cannot tell") != std::string::npos; };
   std::vector<PaperCheck> out;
   {
     const auto m = mean3("single_reaching_time_s");
     PaperCheck c{"single_reaching_time_s", m[0] < m[1] && m[1] < m[2], ""};
-    if (!c.agrees) c.why = time_reasons(0, m);
+    if (!c.agrees) {
+      const std::string pairs = reversed_pairs("single_reaching_time_s", {{0, 1}, {1, 2}}, "s");
+      c.why = time_reasons(0, m);
+      if (indistinguishable(pairs) && c.why.rfind("no cause found", 0) == 0) c.why.clear();
+      c.why = pairs + c.why;
+      if (c.why.size() >= 2 && c.why.substr(c.why.size() - 2) == "; ") c.why.resize(c.why.size() - 2);
+    }
     out.push_back(c);
   }
   {
     const auto m = mean3("multi_reaching_time_s");
     PaperCheck c{"multi_reaching_time_s", m[0] < m[1] && m[0] < m[2], ""};
-    if (!c.agrees) c.why = time_reasons(1, m);
+    if (!c.agrees) {
+      const std::string pairs = reversed_pairs("multi_reaching_time_s", {{0, 1}, {0, 2}}, "s");
+      c.why = time_reasons(1, m);
+      if (indistinguishable(pairs) && c.why.rfind("no cause found", 0) == 0) c.why.clear();
+      c.why = pairs + c.why;
+      if (c.why.size() >= 2 && c.why.substr(c.why.size() - 2) == "; ") c.why.resize(c.why.size() - 2);
+    }
     out.push_back(c);
   }
   {
     const auto m = mean3("single_last4_distance_px");
     PaperCheck c{"single_last4_distance_px", m[0] < m[1] && m[0] < m[2], ""};
-    if (!c.agrees && !std::isfinite(dg.proposed_near_below_v_cons))
-      c.why = "no cause found: without the subjects' models (v_cons) the steps cannot be compared with v_cons";
-    else if (!c.agrees)
-      c.why = "near the target (within 120 px) only " + pct(dg.proposed_near_below_v_cons) +
-              " of the proposed method's steps are slower than v_cons, so it barely decelerates there";
+    if (!c.agrees) {
+      c.why = reversed_pairs("single_last4_distance_px", {{0, 1}, {0, 2}}, "px");
+      if (std::isfinite(dg.proposed_near_below_v_cons))
+        c.why += "near the target (within 120 px) " + pct(dg.proposed_near_below_v_cons) +
+                 " of the proposed method's steps are slower than v_cons";
+      else if (!indistinguishable(c.why))
+        c.why = "no cause found: without the subjects' models (v_cons) the steps cannot be compared with v_cons";
+      if (c.why.size() >= 2 && c.why.substr(c.why.size() - 2) == "; ") c.why.resize(c.why.size() - 2);
+    }
     out.push_back(c);
   }
   {

@@ -117,16 +117,16 @@ def main(reach):
                 # Most targets hit within 40 s (failed tries are repeated and counted).
                 check(len(hits) >= 5, "%s single: only %d of 8 targets hit" % (method, len(hits)))
                 if method == "proposed":
-                    # Issue 6 asks for the proposed method's last 4 speeds below v_cons in most
-                    # trials (the paper: 87.5 %). On virtual subject 1 it is 4 of 8: its brightness
-                    # model is at chance (54.6 %, the cohort's weakest), and across the cohort it is
-                    # 43 % (README, "The paper's study": why). Measured and printed here, not
-                    # asserted, so this test keeps checking what the service itself must do.
+                    # Issue 6: the proposed method's last 4 speeds below v_cons in most trials
+                    # (the paper: 87.5 %). Virtual subject 1 is the cohort's second weakest at
+                    # brightness (61 %); over the cohort it is 61 % (README, "The paper's study").
                     check(all(t["metrics"]["deceleration_success"] is not None for t in hits if t["metrics"]["n_steps"] >= 4),
                           "proposed: deceleration_success missing")
                     decel = [t for t in hits if t["metrics"]["deceleration_success"]]
-                    print("proposed single: %d of %d hits ended with the last 4 speeds below v_cons %.2f px/s "
-                          "(issue 6 asks for most; not met on the virtual subject)" % (len(decel), len(hits), v_cons))
+                    print("proposed single: %d of %d hits ended with the last 4 speeds below v_cons %.2f px/s" % (
+                        len(decel), len(hits), v_cons))
+                    check(2 * len(decel) > len(hits), "proposed: only %d of %d hits ended below v_cons %.2f px/s" % (
+                        len(decel), len(hits), v_cons))
             agg = summary["methods"][method][task]
             check(agg["n_trials"] == len(ended) and agg["n_hits"] == len(hits), "summary disagrees with the trials")
 

@@ -8,8 +8,9 @@
 //            follows its fundamental (3-stage build-up), answers at f and harmonics with
 //            decaying amplitudes and per-subject phases, latency_s after the eyes land on it,
 //            with an amplitude of weight · contrast^γ (γ set by brightness_ratio), spatially
-//            weighted (Oz/O1/O2 > Pz). The frame hold itself delays the shown sinusoid by half a
-//            frame, so the apparent (phase-slope) latency is latency_s + 1/(2·refresh_hz).
+//            weighted (Oz/O1/O2 > Pz), times a slow log-normal gain (attention and arousal
+//            wax and wane; ssvep_modulation). The frame hold itself delays the shown sinusoid
+//            by half a frame, so the apparent (phase-slope) latency is latency_s + 1/(2·refresh_hz).
 //   background — spatially correlated 1/f noise, alpha that waxes and wanes, mains, sensor
 //            noise, blinks and muscle bursts (Poisson), attention lapses.
 #include <array>
@@ -86,13 +87,18 @@ using ChannelArray = std::array<double, kChannels>;
 
 struct SubjectParams {
   // SSVEP
-  double ssvep_uv = 2.2;           // fundamental amplitude (weight 1 channel) for contrast 1
+  double ssvep_uv = 2.85;          // fundamental amplitude (weight 1 channel) for contrast 1
   int n_harmonics = 4;             // f, 2f, … (those below Nyquist)
   double harmonic_decay = 0.5;     // amplitude of harmonic h = ssvep_uv · decay^(h−1)
   std::vector<double> harmonic_phase_rad = {0.0, 1.0, 2.0, 3.0};  // n_harmonics
-  double brightness_ratio = 1.2;    // SSVEP amplitude at luminance 255 / at 180, >= 1
+  double brightness_ratio = 1.42;   // SSVEP amplitude at luminance 255 / at 180, >= 1
   double latency_s = 0.14;         // visual latency (rounded to the sample period)
   double buildup_s = 0.05;         // time constant of each of the 3 build-up stages
+  // The SSVEP's slow gain (attention, arousal wax and wane): log-normal, E[gain²] = 1, so a
+  // bright response varies more in µV than a dim one. Chosen before looking at any result
+  // (issue 8: without it the virtual cohort's dim responses overlapped the bright ones' mean d).
+  double ssvep_modulation = 0.3;     // log-sd of the gain; 0: none
+  double ssvep_modulation_hz = 0.2;  // corner of its process (time constant 0.8 s)
   double peripheral_gain = 0.0;    // response to a stimulus not gazed at, relative
   ChannelArray ssvep_weight = {0.35, 0.6, 0.7, 0.6, 0.55, 0.9, 1.0, 0.9, 0.55};
   ChannelArray ssvep_phase_rad = {};  // small per-channel phase offsets
@@ -127,9 +133,10 @@ struct SubjectParams {
 void validate(const SubjectParams& p);
 
 // The cohort: subject_seed → a subject drawn around `base`. Every spread is explicit. The base
-// ssvep_uv (2.2) and brightness_ratio (1.2) were tuned so that subjects 1–10 through the
-// project's own calibration (`reach cohort`, 1 s windows) give a mean 4-class CCA accuracy of
-// 90.1 % and brightness accuracy of 69.0 % (paper: 90.5 %, 69.1 %); a test holds the bands.
+// ssvep_uv (2.85) and brightness_ratio (1.42) were tuned so that subjects 1–10 through the
+// project's own calibration (`reach cohort`, 1 s windows, causal epochs) give a mean 4-class
+// CCA accuracy of 90.4 % and brightness accuracy of 69.5 % (paper: 90.5 %, 69.1 %); a test
+// holds the bands.
 struct CohortSpec {
   SubjectParams base;
   double ssvep_uv_log_sd = 0.25;       // ssvep_uv = base · exp(N(0, sd))  (the SNR)
@@ -238,7 +245,7 @@ struct VirtualSubjectConfig {
   std::int64_t chunk_samples = 32;  // read() delivers one block of this size, like an amplifier
   // Components, for tests and experiments.
   bool ssvep = true, pink = true, alpha = true, mains = true, sensor = true, artefacts = true,
-       lapses = true;
+       lapses = true, drift = true;  // drift: the SSVEP's slow gain (SubjectParams::ssvep_modulation)
 
   // Subject subject_seed of the cohort, with its own noise seed.
   static VirtualSubjectConfig for_subject(std::uint64_t subject_seed, const CohortSpec& spec = {});

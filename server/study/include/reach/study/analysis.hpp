@@ -8,7 +8,7 @@
 // - single_reaching_time_s: mean reaching time of the single-target trials that hit;
 // - single_final_distance_px, single_last4_distance_px: mean over the 8 targets, each target's
 //   final attempt (its hit, or its last failed try);
-// - multi_reaching_time_s: mean over the multi-target trials that hit all their targets;
+// - multi_reaching_time_s: mean over the multi-target trials, a failed one counted as the limit;
 // - multi_last4_distance_px: mean over the multi-target trials;
 // - deceleration_success: fraction of the single-target hits whose last 4 speeds were all below
 //   v_cons (0 by construction for DAV and DV, whose speed is v_cons);
