@@ -52,9 +52,19 @@ const Protocol& protocol() {
   return p;
 }
 
+// The numpy + scikit-learn reference (scripts/bench_calib_numpy.py) filters each epoch
+// forward-backward, so the figure compared with it uses zero-phase epochs too; the default
+// causal epochs (one forward pass) are cheaper.
+core::FeatureParams zero_phase() {
+  core::FeatureParams f;
+  f.epoch_filter = core::EpochFilter::zero_phase;
+  return f;
+}
+
 void BM_CalibrationTrain(benchmark::State& state) {
   const Protocol& p = protocol();
   calib::TrainParams tp;
+  tp.features = zero_phase();
   tp.created_utc = "2026-01-01T00:00:00Z";
   for (auto _ : state) {
     auto r = calib::train(p.trials, p.stimuli, p.blocks, tp);
@@ -66,14 +76,14 @@ BENCHMARK(BM_CalibrationTrain)->Unit(benchmark::kMillisecond)->Repetitions(15)->
 void BM_CalibrationFeatures(benchmark::State& state) {
   const Protocol& p = protocol();
   for (auto _ : state) {
-    auto fs = core::extract_features(p.trials, p.stimuli, p.blocks);
+    auto fs = core::extract_features(p.trials, p.stimuli, p.blocks, zero_phase());
     benchmark::DoNotOptimize(fs.windows.data());
   }
 }
 BENCHMARK(BM_CalibrationFeatures)->Unit(benchmark::kMillisecond)->Repetitions(15)->ReportAggregatesOnly(true);
 
 void BM_CalibrationGrid(benchmark::State& state) {
-  const core::FeatureSet fs = core::extract_features(protocol().trials, protocol().stimuli, protocol().blocks);
+  const core::FeatureSet fs = core::extract_features(protocol().trials, protocol().stimuli, protocol().blocks, zero_phase());
   const Eigen::MatrixXd f = fs.features();
   const auto hi = fs.is_high();
   const auto bl = fs.blocks();
