@@ -3,7 +3,9 @@ one server — fast sessions started back to back (2 at a time), one realtime se
 whenever it ends, 10 WebSocket viewers, and REST reads (trials, summary, metrics) — with the
 server's memory, the realtime step jitter and decode latency, and the errors sampled every
 minute. Prints one line a minute and `soak_*: value unit` figures at the end, including the
-memory trend (least-squares slope over the second half, MiB per 10 min)."""
+memory trend (least-squares slope over the second half, MiB per 10 min). RSS swings by ~7 MiB
+with the number of live sessions (each holds its simulated arm), so it is also sampled every
+5 s and the trend is fitted to those samples too: one low minute sample no longer reads as growth."""
 import json
 import os
 import sys
@@ -93,10 +95,15 @@ def main(reach):
         for t in threads:
             t.start()
         samples = []
+        fine = []  # (s, MiB) every 5 s
         t0 = time.time()
         next_sample = t0 + 60
+        next_fine = t0 + 5
         while time.time() - t0 < MINUTES * 60:
-            time.sleep(max(0.0, min(5.0, next_sample - time.time())))
+            time.sleep(max(0.0, min(next_fine, next_sample) - time.time()))
+            if time.time() >= next_fine:
+                fine.append((time.time() - t0, rss_kib(srv.proc.pid) / 1024.0))
+                next_fine += 5
             if time.time() >= next_sample:
                 metrics = srv.call("GET", "/metrics", tok).text
                 j99, _ = quantile_from_metrics(metrics, "reach_realtime_step_jitter_seconds", 0.99)
@@ -110,18 +117,25 @@ def main(reach):
         stop.set()
         for t in threads:
             t.join(30)
-        half = samples[len(samples) // 2:]
-        slope = 0.0
-        if len(half) >= 2:
+        def trend(points):  # least-squares slope of the second half, MiB per 10 min
+            half = points[len(points) // 2:]
+            if len(half) < 2:
+                return 0.0
             mx = sum(x for x, _ in half) / len(half)
             my = sum(y for _, y in half) / len(half)
-            slope = sum((x - mx) * (y - my) for x, y in half) / max(sum((x - mx) ** 2 for x, _ in half), 1e-9) * 600
+            return sum((x - mx) * (y - my) for x, y in half) / max(sum((x - mx) ** 2 for x, _ in half), 1e-9) * 600
+
+        slope = trend(samples)
         print("soak_minutes: %.0f" % MINUTES)
         print("soak_sessions: %d fast, %d realtime" % (counts["fast"], counts["realtime"]))
         print("soak_rest_reads: %d" % counts["reads"])
         print("soak_ws_messages: %d" % counts["ws_messages"])
         print("soak_rss_first_last: %.1f -> %.1f MiB" % (samples[0][1], samples[-1][1]) if samples else "soak_rss: none")
         print("soak_rss_trend_second_half: %+.2f MiB per 10 min" % slope)
+        print("soak_rss_trend_second_half_5s: %+.2f MiB per 10 min (%d samples)" % (trend(fine), len(fine) - len(fine) // 2))
+        if fine:
+            print("soak_rss_max_first_last_half: %.1f -> %.1f MiB" % (max(y for _, y in fine[:len(fine) // 2] or fine),
+                                                                   max(y for _, y in fine[len(fine) // 2:])))
         print("soak_errors: %d%s" % (len(errors), (" (first: %s)" % errors[0]) if errors else ""))
         srv.stop()
     finally:

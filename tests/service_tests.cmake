@@ -1,7 +1,7 @@
 # The service (`reach serve`): configuration, tokens, metrics and request checks; then the
 # whole product driven headless through REST + WebSocket on loopback.
 reach_test(test_service_units
-  SOURCES unit/test_service_config.cpp
+  SOURCES unit/test_service_config.cpp unit/test_service_views.cpp
   LIBS reach_service
   LABELS unit)
 

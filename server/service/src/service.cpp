@@ -65,19 +65,6 @@ std::string client_address(const net::Request& r) {
   return colon == std::string::npos ? r.remote : r.remote.substr(0, colon);
 }
 
-// Means of a metric over trials (nulls skipped); null when there is none.
-json mean_of(const std::vector<db::Trial>& trials, const std::string& key) {
-  double sum = 0;
-  int n = 0;
-  for (const auto& t : trials) {
-    if (!t.metrics.is_object() || !t.metrics.contains(key) || t.metrics[key].is_null()) continue;
-    const auto& v = t.metrics[key];
-    sum += v.is_boolean() ? (v.get<bool>() ? 1.0 : 0.0) : v.get<double>();
-    ++n;
-  }
-  return n ? json(sum / n) : json(nullptr);
-}
-
 // A WebSocket's token (?token= or the subprotocol "bearer.<token>") and whether the client
 // offered the "reach.v1" subprotocol.
 std::pair<std::string, bool> ws_credentials(const net::Request& r) {
@@ -493,42 +480,16 @@ void Service::Impl::add_routes() {
     db::TrialFilter f;
     f.subject_id = query_id(r, "subject_id");
     if (f.subject_id) require_subject(*f.subject_id);
-    std::map<std::string, std::map<std::string, std::vector<db::Trial>>> by;  // method → task → ended trials
+    ResultsSummary summary;  // running sums only: memory bounded by one page, whatever the store holds
     db::PageRequest p;
     p.limit = 500;
     for (;;) {
-      auto page = store->trials(f, p);
-      for (auto& t : page.items)
-        if (t.status == "hit" || t.status == "failed") by[t.method][t.task].push_back(std::move(t));
+      const auto page = store->trials(f, p);
+      for (const auto& t : page.items) summary.add(t);
       if (!page.next) break;
       p.after_id = *page.next;
     }
-    json methods = json::object();
-    for (const char* m : {"proposed", "dav", "dv"}) {
-      json per_task = json::object();
-      for (const char* tk : {"single", "multi"}) {
-        const auto& trials = by[m][tk];
-        int hits = 0, failures = 0;
-        for (const auto& t : trials) {
-          hits += t.status == "hit";
-          failures += t.status == "failed";
-        }
-        // Reaching time and distances over hits (a failed trial has no reaching time).
-        std::vector<db::Trial> hit_trials;
-        for (const auto& t : trials)
-          if (t.status == "hit") hit_trials.push_back(t);
-        per_task[tk] = {{"n_trials", trials.size()},
-                        {"n_hits", hits},
-                        {"reaching_time_s", mean_of(hit_trials, "reaching_time_s")},
-                        {"final_distance_px", mean_of(trials, "final_distance_px")},
-                        {"last4_distance_px", mean_of(trials, "last4_distance_px")},
-                        {"deceleration_success", mean_of(hit_trials, "deceleration_success")},
-                        {"failures", failures},
-                        {"tracking_error_mean_mm", mean_of(trials, "tracking_error_mean_mm")}};
-      }
-      methods[m] = per_task;
-    }
-    return json_response(200, {{"subject_id", opt(f.subject_id)}, {"methods", methods}});
+    return json_response(200, {{"subject_id", opt(f.subject_id)}, {"methods", summary.methods()}});
   }, {"subject_id"});
   // Experiments (issue 8): the paper's study on a virtual cohort, stored like any sessions.
   route("POST", api + "/experiments", Access::write, [this](const net::Request& r, const Principal&) {

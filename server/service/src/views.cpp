@@ -238,4 +238,52 @@ std::string trial_csv_rows(const db::Trial& t, const std::vector<db::Step>& step
   return o.str();
 }
 
+void ResultsSummary::Mean::add(const json& metrics, const char* key) {
+  if (!metrics.is_object()) return;
+  const auto it = metrics.find(key);
+  if (it == metrics.end() || it->is_null()) return;
+  sum += it->is_boolean() ? (it->get<bool>() ? 1.0 : 0.0) : it->get<double>();
+  ++n;
+}
+
+json ResultsSummary::Mean::value() const { return n ? json(sum / n) : json(nullptr); }
+
+void ResultsSummary::add(const db::Trial& t) {
+  const bool hit = t.status == "hit";
+  if (!hit && t.status != "failed") return;
+  Group& g = groups_[{t.method, t.task}];
+  ++g.n_trials;
+  g.hits += hit;
+  g.failures += !hit;
+  if (hit) {
+    // A failed trial has no reaching time.
+    g.reaching_time_s.add(t.metrics, "reaching_time_s");
+    g.deceleration_success.add(t.metrics, "deceleration_success");
+  }
+  g.final_distance_px.add(t.metrics, "final_distance_px");
+  g.last4_distance_px.add(t.metrics, "last4_distance_px");
+  g.tracking_error_mean_mm.add(t.metrics, "tracking_error_mean_mm");
+}
+
+json ResultsSummary::methods() const {
+  json methods = json::object();
+  for (const char* m : {"proposed", "dav", "dv"}) {
+    json per_task = json::object();
+    for (const char* tk : {"single", "multi"}) {
+      const auto it = groups_.find({m, tk});
+      const Group g = it == groups_.end() ? Group{} : it->second;
+      per_task[tk] = {{"n_trials", g.n_trials},
+                      {"n_hits", g.hits},
+                      {"reaching_time_s", g.reaching_time_s.value()},
+                      {"final_distance_px", g.final_distance_px.value()},
+                      {"last4_distance_px", g.last4_distance_px.value()},
+                      {"deceleration_success", g.deceleration_success.value()},
+                      {"failures", g.failures},
+                      {"tracking_error_mean_mm", g.tracking_error_mean_mm.value()}};
+    }
+    methods[m] = per_task;
+  }
+  return methods;
+}
+
 }  // namespace reach::service

@@ -1,5 +1,9 @@
 #pragma once
 // JSON views of the stored records and live data, exactly as proto/ describes them.
+#include <map>
+#include <string>
+#include <utility>
+
 #include <nlohmann/json.hpp>
 
 #include "reach/db/store.hpp"
@@ -27,6 +31,29 @@ nlohmann::json arm_message(const sim::ArmState& a);
 // The fields every hello carries (stimulus layout, workspace, board, version); the session and
 // calibration channels add their own.
 nlohmann::json base_hello(const std::string& role, const std::string& pace);
+
+// GET /results/summary's "methods": trials are added a page at a time and only running sums
+// are kept, so a request's memory does not grow with the store (holding every ended trial did,
+// and glibc kept each new peak: the soak's RSS trend, issue 9 §4).
+class ResultsSummary {
+public:
+  void add(const db::Trial& t);  // counts only ended trials (hit, failed)
+  nlohmann::json methods() const;  // method → task → n_trials, n_hits, means (null when none)
+
+private:
+  struct Mean {
+    double sum = 0;
+    int n = 0;
+    void add(const nlohmann::json& metrics, const char* key);  // a missing or null value is skipped
+    nlohmann::json value() const;
+  };
+  struct Group {
+    int n_trials = 0, hits = 0, failures = 0;
+    Mean reaching_time_s, deceleration_success;                          // over hits
+    Mean final_distance_px, last4_distance_px, tracking_error_mean_mm;  // over hits and failures
+  };
+  std::map<std::pair<std::string, std::string>, Group> groups_;  // (method, task)
+};
 
 // CSV of trials' steps (one row a step, the trial's columns first).
 std::string trials_csv_header();
