@@ -334,7 +334,14 @@ struct SimArm::Impl {
   }
 
   void build_world() {
-    collision_config = std::make_unique<btDefaultCollisionConfiguration>();
+    // Bullet's default pools (4096 manifolds and algorithms, ~6.8 MiB) are sized for scenes of
+    // thousands of bodies; one arm over one board needs a few dozen pairs, and a server runs
+    // an arm per session (issue 9 soak). A full pool falls back to the heap, so this bounds
+    // memory, not behaviour.
+    btDefaultCollisionConstructionInfo pools;
+    pools.m_defaultMaxPersistentManifoldPoolSize = 64;
+    pools.m_defaultMaxCollisionAlgorithmPoolSize = 64;
+    collision_config = std::make_unique<btDefaultCollisionConfiguration>(pools);
     dispatcher = std::make_unique<btCollisionDispatcher>(collision_config.get());
     broadphase = std::make_unique<btDbvtBroadphase>();
     solver = std::make_unique<btMultiBodyConstraintSolver>();
