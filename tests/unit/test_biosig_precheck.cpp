@@ -389,6 +389,58 @@ TEST(BiosigPrecheck, Header3TagRunningPastTheHeader_IsRefused) {
   EXPECT_HAS(msg, "header 3 tag 6 at byte 512 announces 16777215 bytes, the header has 252 left");
 }
 
+// Found with valgrind (ASan cannot see into the uninstrumented library): libbiosig reads the
+// event descriptions of tag 1 as 0-terminated strings, one more while the next byte is not 0,
+// with no bound, so every list that does not close with an empty string inside the value made
+// it read past its copy of the value.
+TEST(BiosigPrecheck, ValgrindFoundOverRead_Tag1EventListNotClosedByAnEmptyString_IsRefused) {
+  const std::vector<Bytes> values = {
+      {'a', 'b', 'c', 0, 'e', 'f', 'g', 0},  // two strings, no closing empty one: read at byte 8
+      {'a', 'b', 'c', 'd'},                  // no terminator at all: strlen runs off
+      {0},                                   // one empty string: the next byte is read
+      {}};
+  for (const Bytes& v : values) {
+    TempDir tmp;
+    Gdf g;
+    g.version = 251;
+    g.header3 = {1, static_cast<unsigned char>(v.size()), 0, 0};
+    g.header3.insert(g.header3.end(), v.begin(), v.end());
+    g.header3.push_back(0);  // tag 0 ends header 3
+    write_file(tmp / "tag1.gdf", g.make());
+    const std::string msg = error_of<DataError>([&] { read_biosig(tmp / "tag1.gdf"); }, "data.parse");
+    EXPECT_HAS(msg, "header 3 tag 1 (event descriptions) at byte 512 does not end its list with an empty string inside its " +
+                        std::to_string(v.size()) + " bytes");
+  }
+}
+
+TEST(BiosigPrecheck, Tag1EventListClosedByAnEmptyString_Loads) {
+  for (const Bytes& v : std::vector<Bytes>{{'a', 'b', 'c', 0, 'e', 'f', 'g', 0, 0}, {0, 0}}) {
+    TempDir tmp;
+    Gdf g;
+    g.version = 251;
+    g.header3 = {1, static_cast<unsigned char>(v.size()), 0, 0};
+    g.header3.insert(g.header3.end(), v.begin(), v.end());
+    g.header3.push_back(0);
+    write_file(tmp / "tag1.gdf", g.make());
+    EXPECT_EQ(read_biosig(tmp / "tag1.gdf").n_samples(), 12);
+  }
+}
+
+TEST(BiosigPrecheck, Tag1WithMoreDescriptionsThanEventCodes_IsRefused) {
+  TempDir tmp;
+  Gdf g;
+  g.version = 251;
+  Bytes v;
+  for (int k = 0; k < 300; ++k) v.insert(v.end(), {'e', 0});
+  v.push_back(0);
+  g.header3 = {1, static_cast<unsigned char>(v.size() & 0xFF), static_cast<unsigned char>(v.size() >> 8), 0};
+  g.header3.insert(g.header3.end(), v.begin(), v.end());
+  g.header3.push_back(0);
+  write_file(tmp / "tag1.gdf", g.make());
+  const std::string msg = error_of<DataError>([&] { read_biosig(tmp / "tag1.gdf"); }, "data.parse");
+  EXPECT_HAS(msg, "header 3 tag 1 lists 300 event descriptions, more than the 256 event codes they can name");
+}
+
 TEST(BiosigPrecheck, Header3WithoutTerminatingTag_IsRefused) {
   TempDir tmp;
   Gdf g;

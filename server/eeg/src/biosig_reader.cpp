@@ -167,7 +167,8 @@ std::vector<unsigned char> read_prefix(const fs::path& path, std::uint64_t need)
 //   announced N = 3224474624 and got a 2.0 GiB realloc;
 // - channel SPRs whose least common multiple does not fit libbiosig's 32-bit SPR;
 // - GDF 2 header-3 tags that run past the header, lack the terminating 0 tag, or overflow
-//   libbiosig's fixed buffers (tag 3 manufacturer > 128 bytes, tag 5 IP address > 16 bytes);
+//   libbiosig's fixed buffers (tag 3 manufacturer > 128 bytes, tag 5 IP address > 16 bytes),
+//   and tag-1 event description lists libbiosig would read past (see the check);
 // - (fuzz_biosig, after the above) the Alpha-Trace magic inside the first 4 KiB, EDF+ subfields
 //   libbiosig strtok()s without checking, EDF+ annotations without a final NUL.
 // So everything sopen() relies on is checked here first, against the file size.
@@ -421,6 +422,26 @@ void precheck_header(const fs::path& path, std::uintmax_t file_size) {
         throw DataError("parse", who + ": header 3 tag " + std::to_string(tag) +
                                      (tag == 3 ? " (manufacturer)" : " (IP address)") + " announces " + u64(len) +
                                      " bytes, expected at most " + u64(max_len));
+      if (tag == 1) {
+        // Event descriptions: libbiosig takes a 0-terminated string, then another while the
+        // next byte is not 0, with no bound (valgrind: it reads past the value otherwise). So
+        // the list must close with an empty string inside the value. Codes are 0..255, so more
+        // descriptions than that cannot be meant (a sanity bound, not a seen overflow).
+        std::uint64_t at = pos + 4, n_strings = 0;
+        const std::uint64_t end = pos + 4 + len;
+        for (;;) {
+          while (at < end && hdr[at] != 0) ++at;
+          ++n_strings;
+          if (at + 1 >= end)
+            throw DataError("parse", who + ": header 3 tag 1 (event descriptions) at byte " + u64(pos) +
+                                         " does not end its list with an empty string inside its " + u64(len) +
+                                         " bytes");
+          if (hdr[++at] == 0) break;
+        }
+        if (n_strings > 256)
+          throw DataError("parse", who + ": header 3 tag 1 lists " + u64(n_strings) +
+                                       " event descriptions, more than the 256 event codes they can name");
+      }
       pos += 4 + len;
     }
   }
