@@ -76,7 +76,9 @@ TEST(StudyAnalysis, PerSubjectValues_FollowTheMetricDefinitions) {
 
 TEST(StudyAnalysis, FailedMultiTargetTrial_CountsAsTheTimeLimit) {
   // Leaving it out would make the method that fails most look fastest.
-  const auto& mrt = analyse(table()).metric("multi_reaching_time_s");
+  // The Analysis must outlive mrt: metric() returns a reference into it (ASan use-after-free).
+  const Analysis a = analyse(table());
+  const auto& mrt = a.metric("multi_reaching_time_s");
   EXPECT_DOUBLE_EQ(mrt.values(1, 2), 200.0);
   EXPECT_EQ(mrt.n_complete, 3);
   EXPECT_DOUBLE_EQ(mrt.mean[2], (4 * 28 * 1.0 + 200.0 + 4 * 28 * 0.9) / 3);

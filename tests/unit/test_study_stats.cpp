@@ -16,10 +16,15 @@ namespace {
 using json = nlohmann::json;
 using namespace reach::study;
 
-json golden() {
-  std::ifstream in(std::filesystem::path(REACH_GOLDEN_DIR) / "anova.json");
-  EXPECT_TRUE(in.good()) << "tests/golden/anova.json missing: run scripts/gen_golden_anova.py";
-  return json::parse(in);
+// Parsed once and kept alive for the whole run: the tests range-for over golden().at(...), and
+// on a returned temporary that loop would read a destroyed json (ASan heap-use-after-free).
+const json& golden() {
+  static const json g = [] {
+    std::ifstream in(std::filesystem::path(REACH_GOLDEN_DIR) / "anova.json");
+    EXPECT_TRUE(in.good()) << "tests/golden/anova.json missing: run scripts/gen_golden_anova.py";
+    return json::parse(in);
+  }();
+  return g;
 }
 
 Eigen::MatrixXd matrix(const json& rows) {
@@ -35,7 +40,7 @@ void near(double ours, double ref, double rel, const std::string& what, double a
 }
 
 TEST(StudyStats, IncompleteBeta_MatchesScipyBetainc) {
-  for (const auto& c : golden()["incomplete_beta"]) {
+  for (const auto& c : golden().at("incomplete_beta")) {
     const double a = c["a"], b = c["b"], x = c["x"], v = c["value"];
     near(incomplete_beta(a, b, x), v, 1e-12, "I_x(a,b) a=" + std::to_string(a) + " b=" + std::to_string(b), 1e-15);
   }
@@ -71,7 +76,7 @@ TEST(StudyStats, IncompleteGammaAndDistributions_MatchScipy) {
 }
 
 TEST(StudyStats, RmAnova_MatchesTextbookFormulasAndStatsmodels) {
-  for (const auto& [name, d] : golden()["datasets"].items()) {
+  for (const auto& [name, d] : golden().at("datasets").items()) {
     SCOPED_TRACE(name);
     const RmAnova r = rm_anova(matrix(d["y"]));
     const json& e = d["anova"];
@@ -98,13 +103,13 @@ TEST(StudyStats, RmAnova_MatchesTextbookFormulasAndStatsmodels) {
 }
 
 TEST(StudyStats, RmAnova_BothSphericityOutcomesAreCovered) {
-  const json g = golden()["datasets"];
+  const json g = golden().at("datasets");
   EXPECT_TRUE(rm_anova(matrix(g["three_conditions"]["y"])).gg_applied);
   EXPECT_FALSE(rm_anova(matrix(g["spherical"]["y"])).gg_applied);
 }
 
 TEST(StudyStats, RmAnova_TwoConditions_FIsPairedTSquared) {
-  const Eigen::MatrixXd y = matrix(golden()["datasets"]["two_conditions"]["y"]);
+  const Eigen::MatrixXd y = matrix(golden().at("datasets").at("two_conditions").at("y"));
   const RmAnova r = rm_anova(y);
   const auto t = pairwise_paired_t(y);
   ASSERT_EQ(t.size(), 1u);
@@ -130,7 +135,7 @@ TEST(StudyStats, RmAnova_ParallelProfiles_HaveNoErrorVarianceAndNoF) {
 }
 
 TEST(StudyStats, PairedT_MatchesScipyTtestRelWithHolm) {
-  for (const auto& [name, d] : golden()["datasets"].items()) {
+  for (const auto& [name, d] : golden().at("datasets").items()) {
     SCOPED_TRACE(name);
     const auto ours = pairwise_paired_t(matrix(d["y"]));
     ASSERT_EQ(ours.size(), d["pairwise"].size());
