@@ -38,9 +38,10 @@ test: build
 
 # The sanitizer subset that `make test` runs (issue 9 §4): under ASan+UBSan the code that
 # parses what comes from outside or does the arithmetic (core, recording readers and the biosig
-# precheck, the store, calibration, HTTP parsing, the real-data online decoder); under TSan the
-# threaded store writer and the EEG sources. The full runs: `make asan-test` / `make tsan-test`.
-ASAN_SMOKE := test_core test_eeg test_biosig_precheck test_db_store test_db_writer test_calib_model test_net_http test_online_exo
+# precheck, the store, calibration, HTTP parsing, the real-data online decoder, the virtual
+# subject, the study's statistics and figures: the full run found two use-after-frees there);
+# under TSan the threaded store writer and the EEG sources. The full runs: `make asan-test` / `make tsan-test`.
+ASAN_SMOKE := test_core test_eeg test_biosig_precheck test_db_store test_db_writer test_calib_model test_net_http test_online_exo test_virtual_subject test_study
 TSAN_SMOKE := test_db_writer test_eeg_sources
 sanitize-smoke: deps
 	@cmake --preset asan >/dev/null
