@@ -539,31 +539,25 @@ std::vector<PaperCheck> paper_checks(const ReportInputs& in, const Analysis& a) 
     return why;
   };
   auto indistinguishable = [](const std::string& why) { return why.find("cannot tell") != std::string::npos; };
+  auto trim = [](std::string why) {
+    if (why.size() >= 2 && why.compare(why.size() - 2, 2, "; ") == 0) why.resize(why.size() - 2);
+    return why;
+  };
+  // The paper's ordering of a reaching time: every (i, j) of paper_lt has mean i < mean j.
+  auto reaching_check = [&](const char* key, int task, const std::vector<std::pair<int, int>>& paper_lt) {
+    const auto m = mean3(key);
+    PaperCheck c{key, true, ""};
+    for (const auto& [i, j] : paper_lt) c.agrees = c.agrees && m[static_cast<std::size_t>(i)] < m[static_cast<std::size_t>(j)];
+    if (c.agrees) return c;
+    const std::string pairs = reversed_pairs(key, paper_lt, "s");
+    std::string reasons = time_reasons(task, m);
+    if (indistinguishable(pairs) && reasons.rfind("no cause found", 0) == 0) reasons.clear();
+    c.why = trim(pairs + reasons);
+    return c;
+  };
   std::vector<PaperCheck> out;
-  {
-    const auto m = mean3("single_reaching_time_s");
-    PaperCheck c{"single_reaching_time_s", m[0] < m[1] && m[1] < m[2], ""};
-    if (!c.agrees) {
-      const std::string pairs = reversed_pairs("single_reaching_time_s", {{0, 1}, {1, 2}}, "s");
-      c.why = time_reasons(0, m);
-      if (indistinguishable(pairs) && c.why.rfind("no cause found", 0) == 0) c.why.clear();
-      c.why = pairs + c.why;
-      if (c.why.size() >= 2 && c.why.substr(c.why.size() - 2) == "; ") c.why.resize(c.why.size() - 2);
-    }
-    out.push_back(c);
-  }
-  {
-    const auto m = mean3("multi_reaching_time_s");
-    PaperCheck c{"multi_reaching_time_s", m[0] < m[1] && m[0] < m[2], ""};
-    if (!c.agrees) {
-      const std::string pairs = reversed_pairs("multi_reaching_time_s", {{0, 1}, {0, 2}}, "s");
-      c.why = time_reasons(1, m);
-      if (indistinguishable(pairs) && c.why.rfind("no cause found", 0) == 0) c.why.clear();
-      c.why = pairs + c.why;
-      if (c.why.size() >= 2 && c.why.substr(c.why.size() - 2) == "; ") c.why.resize(c.why.size() - 2);
-    }
-    out.push_back(c);
-  }
+  out.push_back(reaching_check("single_reaching_time_s", 0, {{0, 1}, {1, 2}}));
+  out.push_back(reaching_check("multi_reaching_time_s", 1, {{0, 1}, {0, 2}}));
   {
     const auto m = mean3("single_last4_distance_px");
     PaperCheck c{"single_last4_distance_px", m[0] < m[1] && m[0] < m[2], ""};
@@ -574,7 +568,7 @@ std::vector<PaperCheck> paper_checks(const ReportInputs& in, const Analysis& a) 
                  " of the proposed method's steps are slower than v_cons";
       else if (!indistinguishable(c.why))
         c.why = "no cause found: without the subjects' models (v_cons) the steps cannot be compared with v_cons";
-      if (c.why.size() >= 2 && c.why.substr(c.why.size() - 2) == "; ") c.why.resize(c.why.size() - 2);
+      c.why = trim(c.why);
     }
     out.push_back(c);
   }
