@@ -23,6 +23,7 @@ struct CalibrationManager::Job {
   std::uint64_t subject_seed = 1;
   std::optional<std::int64_t> recording_id;
   double window_s = 1.0;
+  std::string epoch_filter = "causal";  // how training epochs are filtered (core::EpochFilter)
   bool fast = false;
   std::unique_ptr<eeg::Source> stream;  // kind stream: the leased live input
   std::atomic<bool> cancel{false};
@@ -80,6 +81,7 @@ json CalibrationManager::create(std::int64_t subject_id, const json& body) {
   BodyReader b(body);
   const json& src = b.object("source");
   const double window_s = b.number("window_s", 0.5, 4.0, 1.0);
+  const std::string epoch_filter = b.choice("epoch_filter", {"causal", "zero_phase"}, "causal");
   const std::string pace = b.choice("pace", {"realtime", "fast"}, "realtime");
   BodyReader sb(src, "source.");
   auto job = std::make_shared<Job>();
@@ -105,11 +107,12 @@ json CalibrationManager::create(std::int64_t subject_id, const json& body) {
   if (subject_running(subject_id)) throw ApiError(409, "calibration.conflict", "subject " + std::to_string(subject_id) + " is being calibrated already");
   job->subject_id = subject_id;
   job->window_s = window_s;
+  job->epoch_filter = epoch_filter;
   job->fast = pace == "fast";
   json source = {{"kind", job->source_kind}};
   if (job->source_kind == "virtual") source["subject_seed"] = job->subject_seed;
   if (job->recording_id) source["recording_id"] = *job->recording_id;
-  job->request = {{"source", source}, {"window_s", window_s}, {"pace", pace}};
+  job->request = {{"source", source}, {"window_s", window_s}, {"epoch_filter", epoch_filter}, {"pace", pace}};
   const db::Calibration rec = ctx_.store->insert_calibration(subject_id, job->request);
   job->id = rec.id;
   {
@@ -258,6 +261,7 @@ void CalibrationManager::run(const std::shared_ptr<Job>& job) {
     }
     calib::TrainParams tp;
     tp.features.window_s = job->window_s;
+    tp.features.epoch_filter = core::epoch_filter_from_string(job->epoch_filter);
     const calib::TrainResult result = calib::train_from_recording(rec, tp);
     json report = calib::report_to_json(result.report);
     report["n_components"] = result.model.n_components;

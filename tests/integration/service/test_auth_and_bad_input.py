@@ -115,6 +115,8 @@ def main(reach):
                                           "source": {"kind": "virtual"}}, None, 404, "subject.not_found", "subject_id"),
             ("POST", "/api/v1/subjects/%d/calibrations" % subj["id"], {"source": {"kind": "virtual", "subject_seed": 1}, "window_s": 9},
              None, 400, "request.invalid_field", "window_s"),
+            ("POST", "/api/v1/subjects/%d/calibrations" % subj["id"], {"source": {"kind": "virtual", "subject_seed": 1}, "epoch_filter": "acausal"},
+             None, 400, "request.invalid_field", "epoch_filter"),
             ("POST", "/api/v1/subjects/%d/calibrations" % subj["id"], {"source": {"kind": "stream"}}, None, 409, "stream.busy", "source.kind"),
             ("POST", "/api/v1/subjects/%d/calibrations" % subj["id"], {"source": {"kind": "stream"}, "pace": "fast"}, None, 422, "request.impossible", "pace"),
             ("POST", "/api/v1/sessions/1/start", None, None, 404, "session.not_found", None),
