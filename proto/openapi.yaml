@@ -266,7 +266,7 @@ paths:
         SHA-256, then opens it with the reader of `format` to fill srate_hz, n_channels,
         n_samples and meta (file_name = `name`, channel_names, ...). A file the reader rejects
         is deleted and answered 422 with the reader's `data.*` code. Bigger than the upload
-        limit (`--max-upload-mb`, default 512 MiB) → 413 `http.body_too_large`.
+        limit (`--max-upload-mib`, default 512 MiB) → 413 `http.body_too_large`.
       security: [{bearer: []}]
       x-roles: [admin, operator]
       parameters:
@@ -346,6 +346,39 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '429': {$ref: '#/components/responses/RateLimited'}
+
+  /recordings/{recording_id}/data:
+    parameters:
+      - {$ref: '#/components/parameters/RecordingId'}
+    get:
+      operationId: exportRecording
+      tags: [recordings]
+      summary: The recording's samples and markers as a GDF file (MNE, EEGLAB and libbiosig read it).
+      description: |
+        GDF 2 with float32 samples in µV (exact for the server's own recordings), the channel
+        labels, the sampling rate, and every event with its code, sample and duration (the
+        server's markers: cue 8192 + s, flicker 8448 + s, the virtual subject's gaze onsets).
+        The patient field holds the subject code only. An uploaded GDF is returned as it came;
+        a .mat recording (epochs) cannot be exported: 422.
+      security: [{bearer: []}]
+      x-roles: [admin, operator, supervisor]
+      parameters:
+        - name: format
+          in: query
+          required: false
+          schema: {enum: [gdf], default: gdf}
+      responses:
+        '200':
+          description: The file (Content-Disposition names it).
+          content:
+            application/octet-stream:
+              schema: {type: string, contentMediaType: application/octet-stream}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
         '429': {$ref: '#/components/responses/RateLimited'}
 
   /subjects/{subject_id}/calibrations:
@@ -446,6 +479,46 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '429': {$ref: '#/components/responses/RateLimited'}
+
+    post:
+      operationId: importModel
+      tags: [models]
+      summary: Import a model trained elsewhere (the file `reach calibrate --model-out` writes).
+      description: |
+        The body is the model file as written (schemas/calibration-model.json, format_version 1).
+        It is parsed as a session will load it and its decoder is built; a model this server
+        cannot use is answered 422 `data.model_format` naming the field. It gets the subject's
+        next version, no calibration, and becomes the active model unless `activate=false`.
+        Whether its channels and rate fit a session's source is checked when the session is
+        created (422 `calib.model_mismatch`).
+      security: [{bearer: []}]
+      x-roles: [admin, operator]
+      parameters:
+        - name: activate
+          in: query
+          required: false
+          schema: {enum: ['true', 'false'], default: 'true'}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: 'schemas/calibration-model.json'}
+      responses:
+        '201':
+          description: Imported.
+          headers:
+            Location: {$ref: '#/components/headers/Location'}
+          content:
+            application/json:
+              schema: {$ref: 'schemas/model-summary.json'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/TooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
         '429': {$ref: '#/components/responses/RateLimited'}
 
   /models/{model_id}:

@@ -39,7 +39,7 @@ reach_test(test_core
 
 # --- recording readers ---
 reach_test(test_eeg
-  SOURCES unit/test_eeg_readers.cpp
+  SOURCES unit/test_eeg_readers.cpp unit/test_biosig_writer.cpp
   LIBS reach_eeg PkgConfig::MATIO
   LABELS unit)
 reach_test(test_exo_data
@@ -66,6 +66,9 @@ add_test(NAME cli.eval_json_on_dataset
   COMMAND ${CMAKE_COMMAND} -DREACH=$<TARGET_FILE:reach> -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_eval.cmake)
 set_tests_properties(cli.eval_json_on_dataset PROPERTIES LABELS "integration;needs_data")
+add_test(NAME cli.usage_errors_exit_2_in_the_documented_form
+  COMMAND ${CMAKE_COMMAND} -DREACH=$<TARGET_FILE:reach> -P ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_usage.cmake)
+set_tests_properties(cli.usage_errors_exit_2_in_the_documented_form PROPERTIES LABELS "unit")
 add_test(NAME deploy.docker_compose_config
   COMMAND docker-compose -f ${PROJECT_SOURCE_DIR}/docker-compose.yml config -q)
 set_tests_properties(deploy.docker_compose_config PROPERTIES LABELS "unit")

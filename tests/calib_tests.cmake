@@ -14,7 +14,7 @@ add_test(NAME cli.speed_rejects_d_outside_range COMMAND $<TARGET_FILE:reach> spe
 set_tests_properties(cli.speed_rejects_d_outside_range PROPERTIES LABELS "unit" WILL_FAIL TRUE)
 # The calibration protocol against EEG sources (the virtual subject, broken sources).
 reach_test(test_calib_protocol
-  SOURCES unit/test_calib_protocol.cpp
+  SOURCES unit/test_calib_protocol.cpp unit/test_calib_markers.cpp
   LIBS reach_calib reach_eeg
   LABELS unit)
 add_test(NAME cli.calibrate_virtual_json

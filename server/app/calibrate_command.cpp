@@ -1,11 +1,14 @@
-// `reach calibrate`: the offline calibration protocol against an EEG source, then training.
-// Until the service exists, the source is the virtual subject, run as fast as the CPU allows.
+// `reach calibrate`: the offline calibration protocol against the virtual subject (run as fast
+// as the CPU allows), or a kept recording, then training.
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <memory>
 #include <unistd.h>
+#include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -49,7 +52,33 @@ calib::CalibrationRecording record_virtual(const CalibrateArgs& a) {
   return calib::record_calibration(subject, clock, protocol, progress);
 }
 
+// The files a run reads or writes, each with the option that names it. Two that land on one
+// path would overwrite each other (a model written over the recording it came with), so the run
+// is refused before anything is done.
+void refuse_clashing_paths(const CalibrateArgs& a) {
+  namespace fs = std::filesystem;
+  std::vector<std::pair<std::string, fs::path>> files;
+  if (!a.model_out.empty()) files.emplace_back("--model-out", a.model_out);
+  if (!a.recording_out.empty()) {
+    files.emplace_back("--recording-out", a.recording_out + ".json");
+    files.emplace_back("--recording-out", a.recording_out + ".f32");
+  }
+  if (!a.recording.empty()) files.emplace_back("--recording", a.recording);
+  for (std::size_t i = 0; i < files.size(); ++i)
+    for (std::size_t j = i + 1; j < files.size(); ++j) {
+      std::error_code ec1, ec2;
+      const fs::path p = fs::weakly_canonical(files[i].second, ec1), q = fs::weakly_canonical(files[j].second, ec2);
+      const bool same = (ec1 || ec2) ? files[i].second.lexically_normal() == files[j].second.lexically_normal() : p == q;
+      if (same && files[i].first != files[j].first)
+        throw Error("cli.usage", files[i].first + " and " + files[j].first + " would both use " +
+                                     files[j].second.string() + "; give them different paths" +
+                                     (a.recording_out.empty() ? std::string()
+                                                              : " (e.g. --model-out " + a.recording_out + "-model.json)"));
+    }
+}
+
 int run(const CalibrateArgs& a) {
+  refuse_clashing_paths(a);
   const calib::CalibrationRecording rec = a.recording.empty() ? record_virtual(a) : calib::load_recording(a.recording);
   if (!a.recording_out.empty()) calib::save_recording(rec, a.recording_out);
   calib::TrainParams tp;

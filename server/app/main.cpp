@@ -27,8 +27,19 @@ int main(int argc, char** argv) {
   commands["experiment"] = reach::app::add_experiment_command(app);
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    // Every usage error has the form of every other error, and exit status 2.
+    std::string help = "reach --help";
+    for (const auto& [name, run] : commands)
+      if (app.got_subcommand(name)) help = "reach " + name + " --help";
+    std::cerr << "reach: error [cli.usage]: " << e.what() << " (" << help << " lists the options)\n";
+    return 2;
   }
   try {
     for (const auto& [name, run] : commands)

@@ -4,6 +4,7 @@ add_library(reach_calib
   src/model.cpp
   src/train.cpp
   src/protocol.cpp
+  src/markers.cpp
 )
 target_include_directories(reach_calib PUBLIC include)
 target_compile_definitions(reach_calib PRIVATE REACH_VERSION="${PROJECT_VERSION}")

@@ -2,6 +2,7 @@ add_library(reach_eeg
   src/recording.cpp
   src/exo_dataset.cpp
   src/biosig_reader.cpp
+  src/biosig_writer.cpp
   src/mat_reader.cpp
   src/source.cpp
   src/virtual_subject.cpp

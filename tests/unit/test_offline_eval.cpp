@@ -8,6 +8,7 @@
 #include <random>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "reach/core/errors.hpp"
 #include "reach/eval/offline_eval.hpp"
@@ -279,7 +280,26 @@ TEST_F(MatDataset, ChannelSelection_AndWindowPastTheEpoch_AreChecked) {
   EXPECT_THROW(evaluate(o), reach::InvalidArgument);
   o = options();
   o.mat.frequencies_hz = {8.0, 10.0};  // 4 targets in the file
-  EXPECT_THROW(evaluate(o), reach::Error);
+  try {
+    evaluate(o);
+    ADD_FAILURE() << "two frequencies for four targets were accepted";
+  } catch (const reach::InvalidArgument& e) {
+    EXPECT_EQ(e.param(), "--mat-frequencies") << e.what();
+    EXPECT_NE(std::string(e.what()).find("4 targets"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(MatDataset, Output_NamesTheFilesClassesScopeAndSubject) {
+  const EvalResult r = evaluate(options());
+  const auto j = nlohmann::json::parse(to_json(r));
+  EXPECT_EQ(j["classes"], nlohmann::json({"8Hz", "10Hz", "12Hz", "15Hz"}));
+  EXPECT_EQ(j["preprocessing"]["scope"], "epoch");
+  const std::string stem = path_.stem().string();
+  EXPECT_EQ(j["subjects"][0]["subject"], stem);
+  const std::string table = to_table(r);
+  EXPECT_NE(table.find("filtering per epoch"), std::string::npos) << table;
+  EXPECT_NE(table.find("\n" + stem + " "), std::string::npos) << table;
+  EXPECT_EQ(table.find("\nS" + stem), std::string::npos) << table;
 }
 
 }  // namespace

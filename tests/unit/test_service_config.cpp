@@ -61,6 +61,20 @@ TEST(ServeConfig, Precedence_FlagOverEnvOverFileOverDefault) {
   fs::remove_all(dir);
 }
 
+TEST(ServeConfig, FileKeys_TakeTheFlagsSpellingAndTheUnderscoreOne) {
+  const auto dir = temp_dir("conf-spelling");
+  const auto file = dir / "reach.conf";
+  std::ofstream(file) << "log-format = text\nmax-upload-mib = 3\nws_idle_timeout_s = 12\n";
+  const ServeConfig c = load_config({"--config", file.string()}, {});
+  EXPECT_EQ(c.log_format, "text");
+  EXPECT_EQ(c.max_upload_mib, 3);
+  EXPECT_DOUBLE_EQ(c.ws_idle_timeout_s, 12.0);
+  // The help shows the file spelling beside the flag and the variable.
+  EXPECT_NE(usage().find("--log-format  (env REACH_LOG_FORMAT, file log-format, default: auto)"), std::string::npos)
+      << usage();
+  fs::remove_all(dir);
+}
+
 TEST(ServeConfig, UnknownKeys_AreErrorsNamingWhere) {
   const auto dir = temp_dir("conf-bad");
   const auto file = dir / "bad.conf";

@@ -6,6 +6,6 @@ InvalidArgument::InvalidArgument(std::string_view param, std::string_view got, s
     : Error("core.invalid_argument",
             std::string(param) + " = " + std::string(got) + " is not allowed (expected " +
                 std::string(allowed) + ")"),
-      param_(param) {}
+      param_(param), got_(got), allowed_(allowed) {}
 
 }  // namespace reach

@@ -2,12 +2,9 @@
 
 #include <algorithm>
 
-#include <biosig.h>
 #include <unistd.h>
-// biosig-dev.h defines isfinite() as a macro when <math.h> has not: it would break std::isfinite.
-#ifdef isfinite
-#undef isfinite
-#endif
+
+#include "biosig_header.hpp"
 
 #include <cctype>
 #include <cmath>
@@ -30,14 +27,7 @@ namespace fs = std::filesystem;
 namespace reach::eeg {
 namespace {
 
-// Owns a libbiosig header. destructHDR() closes the file (sclose) and frees every buffer,
-// including the data block sread() allocates, so one deleter covers every path.
-struct HdrDeleter {
-  void operator()(HDRTYPE* h) const noexcept {
-    if (h != nullptr) destructHDR(h);
-  }
-};
-using HdrPtr = std::unique_ptr<HDRTYPE, HdrDeleter>;
+using detail::HdrPtr;
 
 // After a failed sopen() libbiosig 2.5 may leave NS larger than the CHANNEL array it allocated
 // (e.g. a GDF header whose NS field is corrupt); sclose(), called by destructHDR(), walks

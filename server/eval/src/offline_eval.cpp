@@ -281,7 +281,20 @@ EvalResult evaluate_mat(const EvalOptions& o) {
   mo.frequencies_hz = m.frequencies_hz;
   mo.srate_hz = m.srate_hz;
   mo.onset_sample = m.onset_sample;
-  const eeg::Epochs ep = eeg::read_mat_tensor(o.dataset, mo);
+  eeg::Epochs ep;
+  try {
+    ep = eeg::read_mat_tensor(o.dataset, mo);
+  } catch (const InvalidArgument& e) {
+    // The reader names its options; here they came from these flags.
+    static const std::map<std::string, std::string> kFlags = {{"MatTensorOptions::variable", "--mat-variable"},
+                                                              {"MatTensorOptions::axes", "--mat-axes"},
+                                                              {"MatTensorOptions::frequencies_hz", "--mat-frequencies"},
+                                                              {"MatTensorOptions::srate_hz", "--srate"},
+                                                              {"MatTensorOptions::onset_sample", "--onset-sample"}};
+    const auto it = kFlags.find(e.param());
+    if (it == kFlags.end()) throw;
+    throw e.renamed(it->second);
+  }
   const double fs = ep.srate_hz;
   const long n_win = std::lround(o.window_s * fs), start = std::lround(o.offset_s * fs);
   const long n_kept = ep.trials.empty() ? 0 : static_cast<long>(ep.trials.front().cols());
@@ -309,7 +322,13 @@ EvalResult evaluate_mat(const EvalOptions& o) {
   EvalResult result;
   result.options = o;
   result.options.progress = nullptr;
+  // What was done, as it was done: each epoch filtered alone, classes named by the file's
+  // stimulus frequencies, the subject by the file.
+  result.options.filter_scope = FilterScope::epoch;
+  result.options.classes.clear();
+  for (double f : ep.frequencies_hz) result.options.classes.push_back(detail::to_text(f) + "Hz");
   result.frequencies_hz = ep.frequencies_hz;
+  result.subject_is_file = true;
   result.subjects.push_back(score_groups(o.dataset.stem().string(), blocks, o, ep.frequencies_hz, fs));
   result.mean_accuracy = result.subjects[0].accuracy;
   result.mean_itr_bits_per_min = result.subjects[0].itr_bits_per_min;
@@ -427,7 +446,7 @@ std::string to_table(const EvalResult& r) {
   os << "subject      n  correct  accuracy  ITR (bits/min)\n";
   os << std::fixed;
   for (const auto& s : r.subjects)
-    os << "S" << std::left << std::setw(6) << s.subject << std::right << std::setw(6) << s.n << std::setw(9)
+    os << std::left << std::setw(7) << (r.subject_is_file ? s.subject : "S" + s.subject) << std::right << std::setw(6) << s.n << std::setw(9)
        << s.correct << std::setw(9) << std::setprecision(2) << 100.0 * s.accuracy << " %" << std::setw(14)
        << std::setprecision(2) << s.itr_bits_per_min << "\n";
   os << "mean   " << std::setw(24) << std::setprecision(2) << 100.0 * r.mean_accuracy << " %" << std::setw(14)

@@ -729,6 +729,7 @@ private:
             req.body_bytes = static_cast<std::int64_t>(fs::file_size(*req.body_file, ec));
           }
           reply->response = guarded([&] { return route->handler(req); });
+          if (reply->response.body_file) open_body_file(*reply);
           break;
         case Kind::static_file:
           self->serve_static(*mount, req, *reply);
@@ -751,6 +752,23 @@ private:
       asio::post(self->ex_, [self, reply] { self->send(std::move(*reply)); });
     });
     if (kind_ == Kind::bad) close_after_ = true;
+  }
+
+  static void open_body_file(Reply& reply) {
+    const fs::path path = *reply.response.body_file;
+    http::file_body::value_type file;
+    beast::error_code ec;
+    file.open(path.c_str(), beast::file_mode::scan, ec);
+    if (reply.response.remove_body_file) {
+      std::error_code rec;
+      fs::remove(path, rec);  // the open descriptor keeps the data until the write ends
+    }
+    if (ec) {
+      reply.response = error_response(500, "server.internal", "cannot open the response body: " + ec.message());
+      return;
+    }
+    reply.file_size = file.size();
+    reply.file = std::move(file);
   }
 
   void serve_static(const detail::StaticMount& m, const Request& req, Reply& reply) {

@@ -3,7 +3,9 @@
 #include <filesystem>
 #include <fstream>
 
+#include "reach/calib/markers.hpp"
 #include "reach/calib/protocol.hpp"
+#include "reach/eeg/biosig_reader.hpp"
 #include "reach/calib/train.hpp"
 #include "reach/eeg/virtual_subject.hpp"
 #include "reach/service/api_util.hpp"
@@ -26,6 +28,7 @@ struct CalibrationManager::Job {
   std::string epoch_filter = "causal";  // how training epochs are filtered (core::EpochFilter)
   bool fast = false;
   std::unique_ptr<eeg::Source> stream;  // kind stream: the leased live input
+  std::optional<calib::CalibrationRecording> prepared;  // a recording read with the request's markers
   std::atomic<bool> cancel{false};
   std::atomic<bool> done{false};
   std::mutex mutex;
@@ -50,6 +53,77 @@ private:
   eeg::Source& inner_;
   const std::atomic<bool>& cancel_;
 };
+
+// One marker of the request's events: an event code (integer) or an event label (string).
+calib::Marker parse_marker(const json& v, const std::string& field) {
+  if (v.is_number_integer() && v.get<std::int64_t>() >= 0 && v.get<std::int64_t>() <= 0xFFFF)
+    return {static_cast<int>(v.get<std::int64_t>()), ""};
+  if (v.is_string() && !v.get<std::string>().empty() && v.get<std::string>().size() <= 255)
+    return {std::nullopt, v.get<std::string>()};
+  throw invalid_field(field, "must be an event code (0..65535) or an event label (1..255 characters)");
+}
+
+// "events": "server" (the codes the server writes in its own recordings), or
+// {"cue": MARKER | [MARKER x 8], "flicker": {"0": MARKER, ..., "7": MARKER} | [MARKER x 8],
+//  "flicker_s": seconds when the flicker events carry no duration}.
+calib::ProtocolMarkers parse_markers(const json& v) {
+  if (v.is_string()) {
+    if (v.get<std::string>() != "server") throw invalid_field("events", "must be \"server\" or an object {cue, flicker}");
+    return calib::server_markers();
+  }
+  if (!v.is_object()) throw invalid_field("events", "must be \"server\" or an object {cue, flicker}");
+  BodyReader b(v, "events.");
+  calib::ProtocolMarkers m;
+  const json* cue = b.opt_value("cue");
+  if (!cue) throw invalid_field("events.cue", "is required: the marker of the cue before each flicker");
+  if (cue->is_array()) {
+    if (cue->size() != 8) throw invalid_field("events.cue", "a list must have one marker per stimulus (8)");
+    for (std::size_t s = 0; s < cue->size(); ++s) m.cue.push_back(parse_marker((*cue)[s], "events.cue." + std::to_string(s)));
+  } else {
+    m.cue.push_back(parse_marker(*cue, "events.cue"));
+  }
+  const json* flicker = b.opt_value("flicker");
+  if (!flicker) throw invalid_field("events.flicker", "is required: the flicker onset marker of each stimulus 0..7");
+  for (int s = 0; s < 8; ++s) {
+    const std::string key = std::to_string(s), field = "events.flicker." + key;
+    if (flicker->is_array() && flicker->size() == 8) m.flicker.push_back(parse_marker((*flicker)[static_cast<std::size_t>(s)], field));
+    else if (flicker->is_object() && flicker->contains(key)) m.flicker.push_back(parse_marker(flicker->at(key), field));
+    else throw invalid_field(flicker->is_object() ? field : "events.flicker",
+                             flicker->is_object() ? "is missing: every stimulus 0..7 needs its flicker marker"
+                                                  : "must be {\"0\": MARKER, ..., \"7\": MARKER} or a list of 8 markers");
+  }
+  if (flicker->is_object() && flicker->size() != 8)
+    throw invalid_field("events.flicker", "has keys besides the stimuli \"0\"..\"7\"");
+  m.flicker_s = b.number("flicker_s", 0.5, 60.0, 7.0);
+  b.finish();
+  return m;
+}
+
+// A stored recording as calibration trials: the server's own keep their schedule unless the
+// request maps markers; an uploaded file needs the mapping. Read here, before the job is
+// accepted, so a file that does not give the protocol is answered 422 up front.
+calib::CalibrationRecording prepare_recording(ServiceContext& ctx, const db::Recording& rec,
+                                              const std::optional<calib::ProtocolMarkers>& markers) {
+  const auto path = ctx.var_dir / rec.path;
+  if (rec.format == "mat")
+    throw ApiError(422, "request.impossible", "a .mat recording holds epochs, not the continuous protocol", "source.recording_id");
+  if (!markers && rec.format != "reach-f32")
+    throw ApiError(422, "data.markers",
+                   "an uploaded ." + rec.format + " recording needs \"events\": which event is the cue and which the flicker of "
+                   "each stimulus ({\"cue\": CODE, \"flicker\": {\"0\": CODE, ..., \"7\": CODE}}, or \"server\")",
+                   "events");
+  try {
+    if (rec.format == "reach-f32") {
+      calib::CalibrationRecording own = calib::load_recording(path);
+      return markers ? calib::recording_from_markers(std::move(own.recording), *markers) : own;
+    }
+    return calib::recording_from_markers(eeg::read_biosig(path), *markers);
+  } catch (const calib::MarkerError& e) {
+    throw ApiError(422, e.code(), e.what(), e.field());
+  } catch (const DataError& e) {
+    throw ApiError(422, e.code(), e.what(), "source.recording_id");
+  }
+}
 
 std::string file_sha256(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -89,6 +163,13 @@ json CalibrationManager::create(std::int64_t subject_id, const json& body) {
   if (job->source_kind == "virtual") job->subject_seed = static_cast<std::uint64_t>(sb.integer("subject_seed", 0, INT64_MAX));
   if (job->source_kind == "recording") job->recording_id = sb.integer("recording_id", 1, INT64_MAX);
   sb.finish();
+  std::optional<calib::ProtocolMarkers> markers;
+  const json* events = b.opt_value("events");
+  if (events) {
+    if (job->source_kind != "recording")
+      throw invalid_field("events", "maps a recording's markers: only with source kind recording");
+    markers = parse_markers(*events);
+  }
   b.finish();
   if (job->source_kind == "stream" && pace == "fast")
     throw ApiError(422, "request.impossible", "a live EEG stream runs in real time: use pace realtime", "pace");
@@ -101,8 +182,7 @@ json CalibrationManager::create(std::int64_t subject_id, const json& body) {
     const auto rec = ctx_.store->recording(*job->recording_id);
     if (!rec || rec->subject_id != subject_id)
       throw ApiError(404, "recording.not_found", "subject " + std::to_string(subject_id) + " has no recording " + std::to_string(*job->recording_id), "source.recording_id");
-    if (rec->format != "reach-f32")
-      throw ApiError(422, "request.impossible", "only the server's own calibration recordings carry the protocol's markers; this one is ." + rec->format, "source.recording_id");
+    job->prepared = prepare_recording(ctx_, *rec, markers);
   }
   if (subject_running(subject_id)) throw ApiError(409, "calibration.conflict", "subject " + std::to_string(subject_id) + " is being calibrated already");
   job->subject_id = subject_id;
@@ -113,6 +193,7 @@ json CalibrationManager::create(std::int64_t subject_id, const json& body) {
   if (job->source_kind == "virtual") source["subject_seed"] = job->subject_seed;
   if (job->recording_id) source["recording_id"] = *job->recording_id;
   job->request = {{"source", source}, {"window_s", window_s}, {"epoch_filter", epoch_filter}, {"pace", pace}};
+  if (events) job->request["events"] = *events;
   const db::Calibration rec = ctx_.store->insert_calibration(subject_id, job->request);
   job->id = rec.id;
   {
@@ -197,8 +278,8 @@ void CalibrationManager::run(const std::shared_ptr<Job>& job) {
     calib::CalibrationRecording rec;
     std::optional<std::int64_t> recording_id = job->recording_id;
     if (job->source_kind == "recording") {
-      const auto r = ctx_.store->recording(*job->recording_id);
-      rec = calib::load_recording(ctx_.var_dir / r->path);
+      rec = std::move(*job->prepared);
+      job->prepared.reset();
     } else {
       calib::ProtocolParams protocol;
       const auto schedule = calib::calibration_schedule(protocol);

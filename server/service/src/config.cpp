@@ -186,7 +186,10 @@ void apply_file(ServeConfig& c, const std::string& path) {
     if (body.empty()) continue;
     const auto eq = body.find('=');
     if (eq == std::string::npos) throw InvalidArgument(where, "'" + body + "'", "key = value");
-    const std::string key = trim(body.substr(0, eq));
+    // A key is spelled as its flag without the dashes (log-format) or with underscores
+    // (log_format): both name the same key.
+    std::string key = trim(body.substr(0, eq));
+    std::replace(key.begin(), key.end(), '-', '_');
     std::string value = trim(body.substr(eq + 1));
     if (value.size() >= 2 && value.front() == '"' && value.back() == '"') value = value.substr(1, value.size() - 2);
     if (!is_key(key)) throw InvalidArgument(where, "unknown key '" + key + "'", "one of the keys `reach serve --help` lists");
@@ -273,11 +276,13 @@ std::map<std::string, std::string> process_environment() {
 std::string usage() {
   std::ostringstream o;
   o << "Usage: reach serve [--key value]... [--config FILE]\n\n"
-       "Runs the SSVEP Reach service. Each key can also come from the environment (REACH_<KEY>)\n"
-       "or a config file (lines `key = value`). Precedence: flag > environment > file > default.\n\n";
+       "Runs the SSVEP Reach service. Each key can also come from the environment (the variable shown)\n"
+       "or a config file: lines `key = value`, the key spelled as the flag without its dashes\n"
+       "(log-format = text) or with underscores (log_format = text).\n"
+       "Precedence: flag > environment > file > default.\n\n";
   for (const ConfigKey& k : config_keys()) {
-    o << "  " << flag_name(k.name) << "  (" << env_name(k.name) << ", default: "
-      << (k.default_text.empty() ? "\"\"" : k.default_text) << ")\n      " << k.help << "\n";
+    o << "  " << flag_name(k.name) << "  (env " << env_name(k.name) << ", file " << flag_name(k.name).substr(2)
+      << ", default: " << (k.default_text.empty() ? "\"\"" : k.default_text) << ")\n      " << k.help << "\n";
   }
   o << "  --config FILE\n      read keys from FILE (`key = value` lines, # comments)\n";
   return o.str();

@@ -2,17 +2,23 @@
 
 #include <sys/stat.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <algorithm>
 #include <map>
+#include <optional>
 #include <sstream>
 
+#include "reach/calib/model.hpp"
 #include "reach/core/errors.hpp"
+#include "reach/core/online.hpp"
 #include "reach/db/writer.hpp"
+#include "reach/calib/protocol.hpp"
 #include "reach/eeg/biosig_reader.hpp"
+#include "reach/eeg/biosig_writer.hpp"
 #include "reach/net/server.hpp"
 #include "reach/service/api_util.hpp"
 #include "reach/service/auth.hpp"
@@ -173,10 +179,13 @@ struct Service::Impl {
   }
 
   // query: the query parameters the route takes; any other is 400 request.unknown_field.
+  // Without options a route takes JSON bodies up to max_body_kib; a route that passes its own
+  // (the uploads) keeps the limit it set.
   void route(const std::string& method, const std::string& pattern, Access access,
              std::function<net::Response(const net::Request&, const Principal&)> h,
-             std::vector<std::string> query = {}, net::RouteOptions opt = {}) {
-    if (opt.max_body_bytes == net::RouteOptions{}.max_body_bytes) opt.max_body_bytes = config.max_body_kib * 1024;
+             std::vector<std::string> query = {}, std::optional<net::RouteOptions> options = std::nullopt) {
+    net::RouteOptions opt = options.value_or(net::RouteOptions{});
+    if (!options) opt.max_body_bytes = config.max_body_kib * 1024;
     auto checked = [h = std::move(h), query = std::move(query)](const net::Request& r, const Principal& p) {
       for (const auto& [name, value] : r.query)
         if (std::find(query.begin(), query.end(), name) == query.end())
@@ -284,6 +293,14 @@ void Service::Impl::add_routes() {
   upload.max_body_bytes = config.max_upload_mib * 1024 * 1024;
   upload.stream_body_to = ctx.var_dir / "uploads";
   fs::create_directories(*upload.stream_body_to);
+  // Partial uploads and exports are made for one request; a server that died during one left
+  // them behind.
+  for (const auto& [dir, ext] : {std::pair<fs::path, std::string>{ctx.var_dir / "uploads", ".part"},
+                                 std::pair<fs::path, std::string>{ctx.var_dir / "exports", ".gdf"}}) {
+    std::error_code ec;
+    for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec))
+      if (it->path().extension() == ext) fs::remove(it->path(), ec);
+  }
   route("POST", api + "/subjects/{id}/recordings", Access::write, [this](const net::Request& r, const Principal&) {
     const auto id = path_id(r);
     struct Cleanup {
@@ -353,6 +370,43 @@ void Service::Impl::add_routes() {
     return json_response(200, recording_json(*rec));
   });
 
+  // The samples and markers of a recording as a GDF file any EEG toolbox opens (MNE, EEGLAB).
+  // An uploaded GDF goes out as it came; the server's own recordings are written for the request.
+  route("GET", api + "/recordings/{id}/data", Access::read, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    const auto rec = store->recording(id);
+    if (!rec) throw not_found("recording", id);
+    const std::string format = r.query.count("format") ? r.query.at("format") : "gdf";
+    if (format != "gdf") throw invalid_field("format", "'" + format + "' is not a format this server writes (gdf)");
+    net::Response resp;
+    resp.content_type = "application/octet-stream";
+    const std::string name = "recording-" + std::to_string(id) + ".gdf";
+    resp.headers.push_back({"Content-Disposition", "attachment; filename=\"" + name + "\""});
+    const fs::path stored = ctx.var_dir / rec->path;
+    if (rec->format == "gdf") {
+      resp.body_file = stored;
+      return resp;
+    }
+    if (rec->format == "mat")
+      throw ApiError(422, "request.impossible", "a .mat recording holds epochs, not a continuous recording to export");
+    const eeg::Recording data = rec->format == "reach-f32" ? calib::load_recording(stored).recording : eeg::read_biosig(stored);
+    const auto subject = store->subject(rec->subject_id);
+    const fs::path dir = ctx.var_dir / "exports";
+    fs::create_directories(dir);
+    static std::atomic<std::uint64_t> n_exports{0};
+    const fs::path out = dir / ("export-" + std::to_string(id) + "-" + std::to_string(n_exports++) + ".gdf");
+    try {
+      eeg::write_gdf(data, out, {subject ? subject->code : "", rec->origin + " recording " + std::to_string(id), "uV"});
+    } catch (...) {
+      std::error_code ec;
+      fs::remove(out, ec);
+      throw;
+    }
+    resp.body_file = out;
+    resp.remove_body_file = true;
+    return resp;
+  }, {"format"});
+
   // Calibrations.
   route("POST", api + "/subjects/{id}/calibrations", Access::write, [this](const net::Request& r, const Principal&) {
     const auto id = path_id(r);
@@ -387,6 +441,30 @@ void Service::Impl::add_routes() {
     }
     return json_response(200, {{"items", items}, {"next", opt(next)}});
   }, {"after", "limit"});
+  // A model trained elsewhere (reach calibrate --model-out, another server): the body is the
+  // model file as written. It is parsed the way sessions will load it and its decoder built, so
+  // that a model refused later is refused now; ?activate=false keeps the active model.
+  route("POST", api + "/subjects/{id}/models", Access::write, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    require_subject(id);
+    bool activate = true;
+    if (r.query.count("activate")) {
+      const std::string& a = r.query.at("activate");
+      if (a != "true" && a != "false") throw invalid_field("activate", "must be true or false, not '" + a + "'");
+      activate = a == "true";
+    }
+    const json body = parse_body(r);
+    try {
+      const calib::CalibrationModel m = calib::model_from_json(body);
+      const core::OnlineDecoder check(m.online_params());
+      (void)check;
+    } catch (const Error& e) {
+      throw ApiError(422, "data.model_format", std::string("the body is not a calibration model this server can use: ") + e.what());
+    }
+    const db::Model m = store->insert_model(id, std::nullopt, body, activate);
+    log.info("model.imported", {{"model_id", m.id}, {"subject_id", id}, {"version", m.version}, {"active", m.active}});
+    return created_response(201, model_summary_json(m), "/api/v1/models");
+  }, {"activate"});
   route("GET", api + "/models/{id}", Access::read, [this](const net::Request& r, const Principal&) {
     const auto id = path_id(r);
     const auto m = store->model(id);

@@ -133,6 +133,15 @@ public:
   bool realtime() const { return !fast_; }
   eeg::ExternalGaze* gaze() const { return gaze_.get(); }
   void mark_started() { started_ = true; }
+  // An automatic pause: the arm stops, the session's clients get the alert, the store keeps it
+  // as an event (queued, so it lands when a failing store writes again), and the state change
+  // carries the same message as its reason.
+  void pause_with_alert(const std::string& kind, const std::string& level, const std::string& message) {
+    runner_->pause(message);
+    publish({{"type", "alert"}, {"kind", kind}, {"level", level}, {"message", message}, {"t", 0.0}},
+            net::Priority::reliable);
+    ctx_.writer->enqueue(db::Event{0, rec_.id, level, kind, message, json::object(), ""});
+  }
   void set_shutting_down() { shutting_down_ = true; }
   json hello(const std::string& role) const {
     json h = hello_;
@@ -155,8 +164,11 @@ public:
   // --- SessionObserver (the loop thread) ---
   void on_state_change(task::SessionState state, const std::string& reason) override {
     std::string s = session_state_text(state);
-    if (shutting_down_ && state == task::SessionState::stopped) s = "aborted";
     json error = nullptr;
+    if (shutting_down_ && state == task::SessionState::stopped) {
+      s = "aborted";
+      error = {{"code", "server.shutdown"}, {"message", reason}};
+    }
     if (state == task::SessionState::failed) error = {{"code", "session.failed"}, {"message", reason}};
     try {
       ctx_.store->set_session_state(rec_.id, s, error);
@@ -773,12 +785,7 @@ void SessionManager::monitor() {
       }
       for (auto& s : lost) {
         s->last_frames_wall_s = 0.0;  // once; frames again re-arm it
-        s->runner().pause();
-        s->publish({{"type", "alert"}, {"kind", "display.lost"}, {"level", "error"},
-                    {"message", "the stimulus page stopped reporting frames: session paused"}, {"t", 0.0}},
-                   net::Priority::reliable);
-        ctx_.writer->enqueue(db::Event{0, s->id(), "error", "display.lost", "the stimulus page stopped reporting frames: session paused",
-                                       json::object(), ""});
+        s->pause_with_alert("display.lost", "error", "the stimulus page stopped reporting frames: session paused");
       }
     }
     if (ctx_.config.operator_absent_s <= 0) continue;
@@ -790,13 +797,7 @@ void SessionManager::monitor() {
             wall_s() - s->last_operator_wall_s > ctx_.config.operator_absent_s)
           to_pause.push_back(s);
     }
-    for (auto& s : to_pause) {
-      s->runner().pause();
-      s->publish({{"type", "alert"}, {"kind", "operator.absent"}, {"level", "warning"},
-                  {"message", "no operator connected: session paused"}, {"t", 0.0}},
-                 net::Priority::reliable);
-      ctx_.writer->enqueue(db::Event{0, s->id(), "warning", "operator.absent", "no operator connected: session paused", json::object(), ""});
-    }
+    for (auto& s : to_pause) s->pause_with_alert("operator.absent", "warning", "no operator connected: session paused");
   }
 }
 
@@ -807,13 +808,9 @@ void SessionManager::on_store_failure(const std::string& code, const std::string
     for (auto& [id, s] : live_)
       if (s->runner().state() == task::SessionState::running) running.push_back(s);
   }
-  for (auto& s : running) {
-    s->runner().pause();
-    s->publish({{"type", "alert"}, {"kind", "db.unwritable"}, {"level", "error"},
-                {"message", "the database cannot be written (" + code + "): session paused, arm stopped; " + message},
-                {"t", 0.0}},
-               net::Priority::reliable);
-  }
+  for (auto& s : running)
+    s->pause_with_alert("db.unwritable", "error",
+                        "the database cannot be written (" + code + "): session paused, arm stopped; " + message);
   if (!running.empty())
     ctx_.log->error("session.paused_for_store", {{"sessions", running.size()}, {"code", code}, {"error", message}});
 }
@@ -825,14 +822,9 @@ void SessionManager::on_stream_error(const std::string& code, const std::string&
     for (auto& [id, s] : live_)
       if (s->uses_stream() && s->runner().state() == task::SessionState::running) users.push_back(s);
   }
-  for (auto& s : users) {
-    s->runner().pause();
-    s->publish({{"type", "alert"}, {"kind", "eeg.bad_input"}, {"level", "error"},
-                {"message", "the EEG bridge sent bad data (" + code + ": " + message + "): session paused, arm stopped"},
-                {"t", 0.0}},
-               net::Priority::reliable);
-    ctx_.writer->enqueue(db::Event{0, s->id(), "error", "eeg.bad_input", code + ": " + message, json::object(), ""});
-  }
+  for (auto& s : users)
+    s->pause_with_alert("eeg.bad_input", "error",
+                        "the EEG bridge sent bad data (" + code + ": " + message + "): session paused, arm stopped");
 }
 
 void SessionManager::shutdown() {
@@ -845,10 +837,11 @@ void SessionManager::shutdown() {
     s->set_shutting_down();
     const auto st = s->runner().state();
     if (st == task::SessionState::created && !s->started()) {
-      ctx_.store->set_session_state(s->id(), "aborted");
+      ctx_.store->set_session_state(s->id(), "aborted",
+                                    {{"code", "server.shutdown"}, {"message", "the server stopped before the session started"}});
       s->mark_started();
     }
-    s->runner().stop();
+    s->runner().stop("the server stopped while the session ran");
     s->runner().join();
   }
   std::lock_guard lock(mutex_);

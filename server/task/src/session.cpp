@@ -42,6 +42,7 @@ struct SessionRunner::Impl {
 
   // Shared with other threads.
   std::atomic<bool> req_pause{false}, req_resume{false}, req_stop{false};
+  std::string pause_reason = "paused by request", stop_reason = "stopped by request";  // guarded by mu
   std::atomic<bool> started{false};
   mutable std::mutex mu;
   SessionState state_ = SessionState::created;
@@ -152,12 +153,17 @@ struct SessionRunner::Impl {
     if (req_pause.exchange(false) && !user_paused) {
       const bool was = paused();
       user_paused = true;
-      if (!was) enter_pause(now_c, "paused by request");
+      if (!was) enter_pause(now_c, requested_reason(pause_reason));
     }
     if (req_resume.exchange(false) && user_paused) {
       user_paused = false;
       if (!paused()) leave_pause(now_c, "resumed by request");
     }
+  }
+
+  std::string requested_reason(const std::string& reason) const {
+    std::lock_guard lock(mu);
+    return reason;
   }
 
   void enter_pause(double now_c, const std::string& reason) {
@@ -493,7 +499,7 @@ struct SessionRunner::Impl {
     gaze_clear();
     bring_arm_to_rest();
     update_counts();
-    set_state(SessionState::stopped, "stopped by request");
+    set_state(SessionState::stopped, requested_reason(stop_reason));
   }
 
   void run_guarded() {
@@ -553,9 +559,21 @@ void SessionRunner::run() {
   impl_->run_guarded();
 }
 
-void SessionRunner::pause() { impl_->req_pause.store(true); }
+void SessionRunner::pause(const std::string& reason) {
+  {
+    std::lock_guard lock(impl_->mu);
+    impl_->pause_reason = reason;
+  }
+  impl_->req_pause.store(true);
+}
 void SessionRunner::resume() { impl_->req_resume.store(true); }
-void SessionRunner::stop() { impl_->req_stop.store(true); }
+void SessionRunner::stop(const std::string& reason) {
+  {
+    std::lock_guard lock(impl_->mu);
+    impl_->stop_reason = reason;
+  }
+  impl_->req_stop.store(true);
+}
 
 void SessionRunner::join() {
   if (impl_->thread.joinable()) impl_->thread.join();

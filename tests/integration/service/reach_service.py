@@ -30,13 +30,14 @@ def check(cond, what):
 class Server:
     """One `reach serve` process with a fresh var directory (kept when keep=True)."""
 
-    def __init__(self, reach, var_dir=None, extra_args=(), env=None):
+    def __init__(self, reach, var_dir=None, extra_args=(), env=None, log_format="json"):
         self.reach = reach
         self.own_dir = var_dir is None
         self.var = var_dir or tempfile.mkdtemp(prefix="reach-e2e-")
         self.db = os.path.join(self.var, "reach.db")
         self.extra_args = list(extra_args)
         self.env = env
+        self.log_format = log_format  # None: the configuration's own (a --config file, say)
         self.proc = None
         self.port = None
         self.admin = None
@@ -47,7 +48,8 @@ class Server:
         self.log_path = os.path.join(self.var, "server.log")
         self.log_file = open(self.log_path, "ab")
         self.proc = subprocess.Popen(
-            [self.reach, "serve", "--port", "0", "--db", self.db, "--log-format", "json"] + self.extra_args,
+            [self.reach, "serve", "--port", "0", "--db", self.db]
+            + (["--log-format", self.log_format] if self.log_format else []) + self.extra_args,
             stdout=subprocess.PIPE, stderr=self.log_file, env=env, text=True)
         deadline = time.time() + timeout_s
         while time.time() < deadline:
@@ -69,12 +71,37 @@ class Server:
         self.base = "http://127.0.0.1:%d" % self.port
         return self
 
+    # `with Server(reach) as srv:` starts it, prints its log when the block fails, and always
+    # kills what still runs and removes its own var directory.
+    def __enter__(self):
+        return self.start() if self.proc is None else self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            print(self.log())
+        self.cleanup()
+        return False
+
     def log(self):
         try:
             with open(self.log_path, "rb") as f:
                 return f.read().decode("utf-8", "replace")[-4000:]
         except OSError:
             return ""
+
+    def log_lines(self):
+        """The server's JSON log lines so far, parsed (other lines skipped)."""
+        out = []
+        try:
+            with open(self.log_path, "rb") as f:
+                for raw in f:
+                    try:
+                        out.append(json.loads(raw))
+                    except ValueError:
+                        pass
+        except OSError:
+            pass
+        return out
 
     def stop(self, sig=signal.SIGTERM, timeout_s=30):
         if self.proc is None:

@@ -50,9 +50,17 @@ def main(reach):
         check([x["id"] for x in listed] == [up["id"]], "refused uploads left recordings: %s" % listed)
         leftovers = os.listdir(os.path.join(srv.var, "uploads"))
         check(leftovers == [], "refused uploads left files: %s" % leftovers)
-        # A GDF upload cannot train (no protocol markers): 422 with the reason.
-        srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
-                 {"source": {"kind": "recording", "recording_id": up["id"]}}, expect=422)
+        # An uploaded GDF trains only when the request maps its markers to the protocol: 422
+        # naming "events" without them. This one is the data set's 3-class protocol, so no
+        # mapping makes it the calibration protocol of 8 stimuli: 422 naming what is missing.
+        r = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
+                     {"source": {"kind": "recording", "recording_id": up["id"]}}, expect=422).json()["error"]
+        check(r["code"] == "data.markers" and r["field"] == "events", "GDF without events: %s" % r)
+        r = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
+                     {"source": {"kind": "recording", "recording_id": up["id"]},
+                      "events": {"cue": 32779, "flicker": [33024, 33025, 33026, 33027, 33028, 33029, 33030, 33031]}},
+                     expect=422).json()["error"]
+        check(r["code"] == "data.markers" and r["field"] == "events.flicker.4", "exo GDF mapped to 8 stimuli: %s" % r)
 
         # Calibrate on a virtual subject, then again from the recording it kept: model v2.
         cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
@@ -81,6 +89,13 @@ def main(reach):
         fin = wait_for(lambda: (lambda x: x if x["state"] not in ("created", "running") else None)(
             srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()), 120, "replay session")
         check(fin["state"] == "finished" and fin["counts"]["steps"] > 0, "replay session %s" % fin)
+
+        # Replaying the exo GDF (8 channels at 256 Hz) with a model of the virtual subject's 9
+        # channels at 512 Hz is refused when the session is created, before anything runs.
+        r = srv.call("POST", "/api/v1/sessions", tok, {"subject_id": sid, "method": "dv", "task": "single", "n_trials": 1,
+                                                      "source": {"kind": "recording", "recording_id": up["id"]},
+                                                      "pace": "fast"}, expect=422).json()["error"]
+        check(r["code"] == "calib.model_mismatch", "replay of another montage: %s" % r)
 
         # Pause and resume a realtime session over REST; invalid transitions are 409.
         rt = srv.call("POST", "/api/v1/sessions", tok, {"subject_id": sid, "method": "proposed", "task": "single",

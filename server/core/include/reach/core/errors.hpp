@@ -24,9 +24,12 @@ class InvalidArgument : public Error {
 public:
   InvalidArgument(std::string_view param, std::string_view got, std::string_view allowed);
   const std::string& param() const noexcept { return param_; }
+  // The same complaint about the same value under the name the caller knows it by (a library
+  // option as the command-line flag that set it).
+  InvalidArgument renamed(std::string_view param) const { return InvalidArgument(param, got_, allowed_); }
 
 private:
-  std::string param_;
+  std::string param_, got_, allowed_;
 };
 
 // A file or data set is missing, truncated, or not of the expected shape.

@@ -111,6 +111,7 @@ struct EvalResult {
   double mean_accuracy = 0;
   double mean_itr_bits_per_min = 0;
   int skipped_trials = 0;  // windows that fell outside their recording
+  bool subject_is_file = false;  // a .mat data set: its one subject is named by the file
 };
 
 EvalResult evaluate(const EvalOptions& options);

@@ -41,6 +41,11 @@ struct Response {
   std::string content_type = "application/json";
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;  // extra headers
+  // When set, this file is the body, streamed from disk (body is ignored). With
+  // remove_body_file the server unlinks it once opened: a file made for this one response
+  // leaves nothing behind, whether or not the client reads it to the end.
+  std::optional<std::filesystem::path> body_file;
+  bool remove_body_file = false;
 };
 
 // The product's error body: {"error": {"code", "message", "field"}} (field null when empty).

@@ -187,10 +187,11 @@ public:
   void start();   // runs the loop on its own thread (once)
   void run();     // or in the caller's thread until finished, stopped or failed
   // Thread-safe requests, taken by the loop at its next tick. pause(): arm stopped, time frozen;
-  // stop(): the running trial ends "aborted", arm stopped, state stopped.
-  void pause();
+  // stop(): the running trial ends "aborted", arm stopped, state stopped. The reason is what
+  // on_state_change reports for the change.
+  void pause(const std::string& reason = "paused by request");
   void resume();
-  void stop();
+  void stop(const std::string& reason = "stopped by request");
   void join();
 
   SessionState state() const;
