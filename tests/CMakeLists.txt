@@ -69,6 +69,14 @@ set_tests_properties(cli.eval_json_on_dataset PROPERTIES LABELS "integration;nee
 add_test(NAME cli.usage_errors_exit_2_in_the_documented_form
   COMMAND ${CMAKE_COMMAND} -DREACH=$<TARGET_FILE:reach> -P ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_usage.cmake)
 set_tests_properties(cli.usage_errors_exit_2_in_the_documented_form PROPERTIES LABELS "unit")
+# The READMEs' fenced sh blocks, run as printed (outputs compared where a README shows them),
+# and the README's deterministic figures recomputed with the commands it names beside them.
+add_test(NAME readme.commands
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/readme_commands.py $<TARGET_FILE:reach> ${PROJECT_SOURCE_DIR})
+set_tests_properties(readme.commands PROPERTIES LABELS "integration" TIMEOUT 900)
+add_test(NAME readme.numbers
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/readme_commands.py $<TARGET_FILE:reach> ${PROJECT_SOURCE_DIR} --numbers)
+set_tests_properties(readme.numbers PROPERTIES LABELS "integration;needs_data;slow" TIMEOUT 900)
 add_test(NAME deploy.docker_compose_config
   COMMAND docker-compose -f ${PROJECT_SOURCE_DIR}/docker-compose.yml config -q)
 set_tests_properties(deploy.docker_compose_config PROPERTIES LABELS "unit")
