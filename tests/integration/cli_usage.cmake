@@ -15,6 +15,8 @@ set(cases
   "experiment|--subjects"
   "calibrate|--window"
   "no-such-command"
+  "serve|--bogus|1"
+  "serve|--port"
   "calibrate|--quiet|--model-out|${work}/s3.json|--recording-out|${work}/s3"
   "calibrate|--quiet|--recording|${work}/s3.json|--model-out|${work}/s3.json")
 foreach(c IN LISTS cases)

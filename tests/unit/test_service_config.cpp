@@ -81,6 +81,15 @@ TEST(ServeConfig, UnknownKeys_AreErrorsNamingWhere) {
   std::ofstream(file) << "port = 1\nprot = 2\n";
   EXPECT_EQ(invalid_param([&] { load_config({"--config", file.string()}, {}); }), file.string() + ":2");
   EXPECT_EQ(invalid_param([] { load_config({"--prot", "1"}, {}); }), "--prot");
+  // The command line's own mistakes are usage errors; a bad value is an invalid argument.
+  EXPECT_THROW(load_config({"--prot", "1"}, {}), reach::UsageError);
+  EXPECT_THROW(load_config({"--port"}, {}), reach::UsageError);
+  EXPECT_THROW(load_config({"port"}, {}), reach::UsageError);
+  try {
+    load_config({"--port", "70000"}, {});
+  } catch (const reach::Error& e) {
+    EXPECT_EQ(e.code(), "core.invalid_argument");
+  }
   EXPECT_EQ(invalid_param([] { load_config({}, {{"REACH_PROT", "1"}}); }), "REACH_PROT");
   EXPECT_EQ(invalid_param([] { load_config({"--port", "70000"}, {}); }), "--port");
   EXPECT_EQ(invalid_param([] { load_config({"--port"}, {}); }), "--port");

@@ -227,7 +227,7 @@ ServeConfig load_config(const std::vector<std::string>& args, const std::map<std
       if (help) *help = true;
       continue;
     }
-    if (a.rfind("--", 0) != 0) throw InvalidArgument("serve", "'" + a + "'", "--key value or --key=value flags");
+    if (a.rfind("--", 0) != 0) throw UsageError("serve", "'" + a + "'", "--key value or --key=value flags");
     std::string name = a.substr(2), value;
     const auto eq = name.find('=');
     bool has_value = false;
@@ -238,9 +238,9 @@ ServeConfig load_config(const std::vector<std::string>& args, const std::map<std
     }
     std::replace(name.begin(), name.end(), '-', '_');
     if (name != "config" && !is_key(name))
-      throw InvalidArgument("--" + name, "an unknown flag", "one of the flags `reach serve --help` lists");
+      throw UsageError("--" + name, "an unknown flag", "one of the flags `reach serve --help` lists");
     if (!has_value) {
-      if (i + 1 >= args.size()) throw InvalidArgument("--" + name, "no value", "a value after the flag");
+      if (i + 1 >= args.size()) throw UsageError("--" + name, "no value", "a value after the flag");
       value = args[++i];
     }
     if (name == "config") config_file = value;

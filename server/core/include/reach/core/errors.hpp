@@ -28,8 +28,19 @@ public:
   // option as the command-line flag that set it).
   InvalidArgument renamed(std::string_view param) const { return InvalidArgument(param, got_, allowed_); }
 
+protected:
+  InvalidArgument(std::string code, std::string_view param, std::string_view got, std::string_view allowed);
+
 private:
   std::string param_, got_, allowed_;
+};
+
+// The command line itself is wrong: an unknown flag, a flag without its value, two outputs on
+// one file. param() names the flag.
+class UsageError : public InvalidArgument {
+public:
+  UsageError(std::string_view param, std::string_view got, std::string_view allowed)
+      : InvalidArgument("cli.usage", param, got, allowed) {}
 };
 
 // A file or data set is missing, truncated, or not of the expected shape.
