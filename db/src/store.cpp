@@ -166,22 +166,31 @@ Trial read_trial(const Statement& s) {
   return t;
 }
 
-const char* const kStepCols =
-    "trial_id, k, t_s, cls, rho, alpha, d, speed_px_s, vx_px_s, vy_px_s, cursor_x_px, cursor_y_px, "
-    "target_x_px, target_y_px, tcp_x_mm, tcp_y_mm, tcp_z_mm, projected_x_mm, projected_y_mm, "
-    "tracking_error_mm";
+// Every column of a step: trial_id, k, then core::step_fields() in its order.
+const std::string& step_cols() {
+  static const std::string cols = [] {
+    std::string c = "trial_id, k";
+    for (const auto& f : core::step_fields()) c += std::string(", ") + f.name;
+    return c;
+  }();
+  return cols;
+}
 Step read_step(const Statement& s) {
   Step x;
   x.trial_id = s.i64(0);
   x.k = s.i32(1);
-  x.t_s = s.f64(2);
-  x.cls = s.i32(3);
-  for (const auto& v : s.json(4))
-    x.rho.push_back(v.is_number() ? v.get<double>() : std::numeric_limits<double>::quiet_NaN());
-  double* dst[] = {&x.alpha, &x.d, &x.speed_px_s, &x.vx_px_s, &x.vy_px_s, &x.cursor_x_px, &x.cursor_y_px,
-                   &x.target_x_px, &x.target_y_px, &x.tcp_x_mm, &x.tcp_y_mm, &x.tcp_z_mm,
-                   &x.projected_x_mm, &x.projected_y_mm, &x.tracking_error_mm};
-  for (int i = 0; i < 15; ++i) *dst[i] = nan_if_null(s, 5 + i);
+  int col = 2;
+  for (const auto& f : core::step_fields()) {
+    if (f.integer) {
+      x.*f.integer = s.i32(col);
+    } else if (f.real) {
+      x.*f.real = nan_if_null(s, col);
+    } else {
+      for (const auto& v : s.json(col))  // JSON has no NaN: null
+        (x.*f.values).push_back(v.is_number() ? v.get<double>() : std::numeric_limits<double>::quiet_NaN());
+    }
+    ++col;
+  }
   return x;
 }
 
@@ -287,17 +296,21 @@ struct Store::Impl {
   }
 
   void insert_step(const Step& x) {
-    auto u = q(cat({"INSERT INTO steps (", kStepCols,
-                    ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, "
-                    "?17, ?18, ?19, ?20)"}),
-               "insert_steps");
-    u->bind(1, x.trial_id).bind(2, x.k).bind(3, x.t_s).bind(4, x.cls).bind(5, nlohmann::json(x.rho));
-    const double vals[] = {x.alpha, x.d, x.speed_px_s, x.vx_px_s, x.vy_px_s, x.cursor_x_px, x.cursor_y_px,
-                           x.target_x_px, x.target_y_px, x.tcp_x_mm, x.tcp_y_mm, x.tcp_z_mm,
-                           x.projected_x_mm, x.projected_y_mm, x.tracking_error_mm};
-    for (int i = 0; i < 15; ++i) {
-      if (std::isnan(vals[i])) u->bind_null(6 + i);
-      else u->bind(6 + i, vals[i]);
+    static const std::string sql = [] {
+      std::string v = "?1";
+      const std::size_t n = 2 + core::step_fields().size();
+      for (std::size_t i = 2; i <= n; ++i) v += ", ?" + std::to_string(i);
+      return cat({"INSERT INTO steps (", step_cols(), ") VALUES (", v, ")"});
+    }();
+    auto u = q(sql, "insert_steps");
+    u->bind(1, x.trial_id).bind(2, x.k);
+    int i = 3;
+    for (const auto& f : core::step_fields()) {
+      if (f.integer) u->bind(i, x.*f.integer);
+      else if (f.values) u->bind(i, nlohmann::json(x.*f.values));
+      else if (std::isnan(x.*f.real)) u->bind_null(i);  // SQLite keeps NaN as NULL
+      else u->bind(i, x.*f.real);
+      ++i;
     }
     u->run();
   }
@@ -905,7 +918,7 @@ Page<Trial> Store::trials(const TrialFilter& f, const PageRequest& page) {
 
 std::vector<Step> Store::steps(std::int64_t trial_id) {
   std::lock_guard lk(impl_->mu);
-  auto u = impl_->q(cat({"SELECT ", kStepCols, " FROM steps WHERE trial_id = ?1 ORDER BY k"}), "steps");
+  auto u = impl_->q(cat({"SELECT ", step_cols(), " FROM steps WHERE trial_id = ?1 ORDER BY k"}), "steps");
   u->bind(1, trial_id);
   std::vector<Step> out;
   while (u->step()) out.push_back(read_step(*u));

@@ -1,6 +1,7 @@
-// `reach experiment`: the paper's whole experiment on the virtual cohort, headless (issue 8):
-// calibration, single- and multi-target tasks with the three methods per subject, subjects in
-// parallel, then the analysis (tables, RM-ANOVA, figures, report.md) into --out.
+// `reach experiment`: the paper's whole experiment on the virtual cohort, headless: calibration,
+// single- and multi-target tasks with the three methods per subject, subjects in parallel, then
+// the analysis (tables, RM-ANOVA, figures, report.md) into --out; or that study at each value of
+// a cohort parameter (--sweep).
 #include <unistd.h>
 
 #include <chrono>
@@ -19,6 +20,7 @@
 #include "reach/study/analysis.hpp"
 #include "reach/study/protocol.hpp"
 #include "reach/study/report.hpp"
+#include "reach/study/sweep.hpp"
 #include "study_from_store.hpp"
 
 namespace reach::app {
@@ -32,8 +34,10 @@ struct ExperimentArgs {
   int jobs = 2;
   double window_s = 1.0;
   std::string epoch_filter = "causal";
+  std::string gaze_path = "axis_runs";
   std::string from_trials;  // analyse this trials.csv instead of simulating
   std::string from_db;      // analyse the trials stored in this database instead of simulating
+  std::string sweep;        // PARAM=V1,V2,...: the study at each value of a cohort parameter
 };
 
 // The analysis alone, on a table of trials recorded anywhere (real people's sessions).
@@ -66,18 +70,58 @@ int analyse_store(const ExperimentArgs& a) {
   return 0;
 }
 
-int run(const ExperimentArgs& a) {
-  if (!a.from_trials.empty() && !a.from_db.empty())
-    throw InvalidArgument("--from-db", "'" + a.from_db + "' with --from-trials", "one source of trials");
-  if (!a.from_trials.empty()) return analyse_file(a);
-  if (!a.from_db.empty()) return analyse_store(a);
-  const auto t0 = std::chrono::steady_clock::now();
+// The study the options describe (subjects, seed, threads, decoder window, epochs, gaze).
+study::StudyConfig study_config(const ExperimentArgs& a) {
   study::StudyConfig cfg;
   cfg.subjects = a.subjects;
   cfg.seed = a.seed;
   cfg.jobs = a.jobs;
   cfg.window_s = a.window_s;
   cfg.epoch_filter = a.epoch_filter;
+  cfg.gaze_path = eeg::gaze_path_from_string(a.gaze_path);
+  return cfg;
+}
+
+// The study at each value of one parameter of the virtual cohort, then sweep.md and its figures.
+int run_sweep(const ExperimentArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  study::SweepConfig sc = study::parse_sweep(a.sweep, study_config(a));
+  if (!a.quiet && isatty(STDERR_FILENO))
+    sc.progress = [t0](int done, int total) {
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::fprintf(stderr, "\rsweep %d/%d points  %.0f s", done, total, el);
+      if (done == total) std::fprintf(stderr, "\n");
+      std::fflush(stderr);
+    };
+  const study::SweepResult r = study::run_sweep(sc);
+  if (!a.out.empty()) study::write_sweep_report(a.out, r);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const nlohmann::json j = study::sweep_json(r, wall);
+  if (a.json) {
+    std::cout << j.dump() << "\n";
+    return 0;
+  }
+  std::printf("%-10s %8s %11s %22s %22s\n", sc.parameter.substr(0, 10).c_str(), "CCA", "brightness",
+              "single time P/DAV/DV", "deceleration");
+  for (const auto& p : r.points) {
+    const auto& m = p.analysis.metric("single_reaching_time_s").mean;
+    std::printf("%-10.3g %7.1f%% %10.1f%% %8.2f/%5.2f/%5.2f %21.1f%%\n", p.value, 100 * p.cca_accuracy,
+                100 * p.brightness_accuracy, m[0], m[1], m[2], 100 * p.analysis.metric("deceleration_success").mean[0]);
+  }
+  std::printf("wall %.1f s%s\n", wall, a.out.empty() ? "" : (", report in " + a.out + "/sweep.md").c_str());
+  return 0;
+}
+
+int run(const ExperimentArgs& a) {
+  if (!a.sweep.empty() && (!a.from_trials.empty() || !a.from_db.empty()))
+    throw UsageError("--sweep", "'" + a.sweep + "' with --from-trials or --from-db", "a sweep simulates its own trials");
+  if (!a.sweep.empty()) return run_sweep(a);
+  if (!a.from_trials.empty() && !a.from_db.empty())
+    throw InvalidArgument("--from-db", "'" + a.from_db + "' with --from-trials", "one source of trials");
+  if (!a.from_trials.empty()) return analyse_file(a);
+  if (!a.from_db.empty()) return analyse_store(a);
+  const auto t0 = std::chrono::steady_clock::now();
+  study::StudyConfig cfg = study_config(a);
   cfg.keep_steps = !a.out.empty();
   cfg.validate();
   const bool tty = isatty(STDERR_FILENO) && !a.quiet;
@@ -95,7 +139,7 @@ int run(const ExperimentArgs& a) {
   study::ReportInputs in;
   in.provenance = "Virtual cohort: subjects 1–" + std::to_string(a.subjects) + " of the default cohort, seed " +
                   std::to_string(a.seed) + ", decoder window " + study::number(a.window_s) +
-                  " s, " + a.epoch_filter + " calibration epochs; simulated clocks and the simulated UR5 (`reach experiment`). Simulated experiment time " +
+                  " s, " + a.epoch_filter + " calibration epochs, gaze path " + a.gaze_path + "; simulated clocks and the simulated UR5 (`reach experiment`). Simulated experiment time " +
                   std::to_string(static_cast<long long>(result.experiment_time_s() / 60.0 + 0.5)) + " min.";
   in.subjects = result.all_subjects();
   in.trials = result.all_trials();
@@ -137,11 +181,20 @@ Runner add_experiment_command(CLI::App& app) {
                   "Calibration epochs filtered causal (as online) or zero_phase (method.md section 3)")
       ->check(CLI::IsMember({"causal", "zero_phase"}))
       ->capture_default_str();
+  cmd->add_option("--gaze-path", args->gaze_path,
+                  "How the virtual subjects look for the target: axis_runs (along one axis until it is within "
+                  "the hit radius / sqrt 2, then the other, as the paper's subjects) or larger_error (the axis "
+                  "with the larger error at every step)")
+      ->check(CLI::IsMember({"axis_runs", "larger_error"}))
+      ->capture_default_str();
   cmd->add_option("--from-trials", args->from_trials,
                   "Analyse this trials.csv (any source, e.g. recorded sessions) instead of simulating; prints the JSON summary");
   cmd->add_option("--from-db", args->from_db,
                   "Analyse the trials stored in this reach database (real sessions, stored experiments; opened "
                   "read-only) instead of simulating; prints the JSON summary");
+  cmd->add_option("--sweep", args->sweep,
+                  "PARAM=V1,V2,...: run the study at each value of one cohort parameter (brightness_ratio, "
+                  "ssvep_uv, ssvep_modulation) with the same seeds and targets; --out gets sweep.md and its figures");
   cmd->add_flag("--json", args->json, "Print the summary as one JSON object");
   cmd->add_flag("--quiet", args->quiet, "No progress bar");
   return [args] { return run(*args); };

@@ -62,30 +62,12 @@ study::TrialRow trial_row(const db::Trial& t, const std::string& subject, int or
 
 study::StepRow step_row(const db::Step& s, const study::TrialRow& t) {
   study::StepRow r;
+  static_cast<core::Step&>(r) = s;
   r.subject = t.subject;
   r.method = t.method;
   r.task = t.task;
-  r.trial_index = t.trial_index;
+  r.trial_index = t.trial_index;  // the store keeps them on the trial
   r.attempt = t.attempt;
-  r.k = s.k;
-  r.t_s = s.t_s;
-  r.cls = s.cls;
-  r.d = s.d;
-  r.speed_px_s = s.speed_px_s;
-  r.vx_px_s = s.vx_px_s;
-  r.vy_px_s = s.vy_px_s;
-  r.cursor_x_px = s.cursor_x_px;
-  r.cursor_y_px = s.cursor_y_px;
-  r.target_x_px = s.target_x_px;
-  r.target_y_px = s.target_y_px;
-  r.tcp_x_mm = s.tcp_x_mm;
-  r.tcp_y_mm = s.tcp_y_mm;
-  r.tcp_z_mm = s.tcp_z_mm;
-  r.projected_x_mm = s.projected_x_mm;
-  r.projected_y_mm = s.projected_y_mm;
-  r.tracking_error_mm = s.tracking_error_mm;
-  r.rho = s.rho;
-  r.alpha = s.alpha;
   return r;
 }
 

@@ -11,6 +11,7 @@ add_library(reach_core
   src/gmm.cpp
   src/brightness.cpp
   src/velocity.cpp
+  src/step.cpp
   src/kernels.cpp
 )
 # Both clones of the kernels must round alike: no fused multiply-add contraction.

@@ -23,7 +23,9 @@ add_library(reach_study
   src/protocol.cpp
   src/svg.cpp
   src/png.cpp
-  src/report.cpp)
+  src/report.cpp
+  src/gaze.cpp
+  src/sweep.cpp)
 target_include_directories(reach_study PUBLIC include)
 target_link_libraries(reach_study PUBLIC reach_task reach_calib reach_eeg reach_sim reach_core
   PRIVATE nlohmann_json::nlohmann_json reach_opencv_drawing ZLIB::ZLIB)

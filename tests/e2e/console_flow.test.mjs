@@ -10,7 +10,7 @@ import { after, before, test } from "node:test";
 import { launchBrowser, shot, signIn, sleep, startServer, watch } from "./harness.mjs";
 
 const CSV_HEADER =
-  "trial_id,session_id,subject_id,method,task,index,attempt,status,k,t_s,class,rho_0,rho_1,rho_2,rho_3,alpha,d,speed_px_s,vx_px_s,vy_px_s,cursor_x_px,cursor_y_px,target_x_px,target_y_px,tcp_x_mm,tcp_y_mm,tcp_z_mm,projected_x_mm,projected_y_mm,tracking_error_mm";
+  "trial_id,session_id,subject_id,method,task,index,attempt,status,k,t_s,class,rho_0,rho_1,rho_2,rho_3,alpha,d,speed_px_s,vx_px_s,vy_px_s,cursor_x_px,cursor_y_px,target_x_px,target_y_px,tcp_x_mm,tcp_y_mm,tcp_z_mm,projected_x_mm,projected_y_mm,tracking_error_mm,gaze,gaze_changes";
 
 let server;
 let browser;

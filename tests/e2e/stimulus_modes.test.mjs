@@ -86,6 +86,20 @@ test("pointer as gaze: looking at 'right' moves the cursor right", { timeout: 60
   console.log(`# gaze on 'right': cursor x ${x0.toFixed(1)} -> ${x1.toFixed(1)} px in 6 s`);
   assert.ok(x1 - x0 > 40, `cursor x ${x0.toFixed(1)} -> ${x1.toFixed(1)}`);
   await shot(page, "stimulus-gaze");
+  // A DV session shows the four bright stimuli only (paper II-E): the dim squares stay black in
+  // every frame, and the pointer where the dim "right" one would be is no gaze.
+  const lum = await page.evaluate(() => window.__reachFrameLog.lum.slice(-120));
+  assert.ok(lum.length > 30, `${lum.length} frames logged`);
+  for (const l of lum) assert.equal(l[1] + l[3] + l[5] + l[7], 0, `a dim stimulus was drawn: ${l}`);
+  assert.ok(lum.some((l) => l[2] > 0) && lum.some((l) => l[0] > 0), "the bright stimuli are drawn");
+  const dimBox = await page.evaluate(() => {
+    const s = Math.min(innerWidth / 1920, innerHeight / 1080);
+    const ox = (innerWidth - 1920 * s) / 2, oy = (innerHeight - 1080 * s) / 2;
+    const wsRight = (1920 + 1060) / 2;
+    return { x: ox + (wsRight + (1920 - wsRight - 210) / 2 + 105) * s, y: oy + (540 + 5 + 105) * s };
+  });
+  await page.mouse.move(dimBox.x, dimBox.y);
+  await page.waitForFunction(() => window.__reachStimulus.gaze === null, null, { timeout: 5000 });
   // Gaze and frame messages were all accepted.
   assert.deepEqual(await page.evaluate(() => window.__reachStimulus.errors), []);
   await page.close();

@@ -47,7 +47,7 @@ calib::CalibrationModel trained_model() {
 struct Recorder : SessionObserver {
   std::mutex mu;
   std::vector<std::pair<SessionState, std::string>> states;
-  std::vector<StepRecord> steps;
+  std::vector<core::Step> steps;
   std::vector<std::pair<TrialInfo, TrialMetrics>> trials;
   std::vector<TrialInfo> started;
   std::vector<Alert> alerts;
@@ -65,7 +65,7 @@ struct Recorder : SessionObserver {
     state_clock_s.push_back(clock ? clock->now_s() : NAN);  // on the loop thread, at the tick of the change
   }
   void on_frame(const StateFrame&) override { ++frames; }
-  void on_step(const StepRecord& s) override {
+  void on_step(const core::Step& s) override {
     std::lock_guard l(mu);
     steps.push_back(s);
     step_wall_s.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count());
@@ -204,7 +204,7 @@ TEST(TaskSession, SingleTarget_ThreeMethods_MostTrialsHitWithPlausibleTimes) {
     // Cursor steps of a step period at most v_h·Δt (DAV may add up to 4/3 over a turn).
     for (std::size_t i = 1; i < rec.steps.size(); ++i) {
       if (rec.steps[i].trial_index == rec.steps[i - 1].trial_index && rec.steps[i].attempt == rec.steps[i - 1].attempt) {
-        ASSERT_LE((rec.steps[i].cursor_px - rec.steps[i - 1].cursor_px).norm(), 36.0 * 0.5 * 2 + 1e-9);
+        ASSERT_LE((rec.steps[i].cursor_px() - rec.steps[i - 1].cursor_px()).norm(), 36.0 * 0.5 * 2 + 1e-9);
       }
     }
     EXPECT_EQ(b.runner->counts().steps, static_cast<int>(rec.steps.size()));
@@ -236,11 +236,11 @@ TEST(TaskSession, MultiTarget_TargetsFollowEachOther_TheCursorStays) {
   // At every change of target the cursor goes on from where it was (no jump to the centre).
   int changes = 0;
   for (std::size_t i = 1; i < rec.steps.size(); ++i) {
-    if (rec.steps[i].target_px != rec.steps[i - 1].target_px) {
+    if (rec.steps[i].target_px() != rec.steps[i - 1].target_px()) {
       ++changes;
-      EXPECT_EQ(rec.steps[i].target_px, info.targets[static_cast<std::size_t>(changes)]);
-      EXPECT_LE((rec.steps[i].cursor_px - rec.steps[i - 1].cursor_px).norm(), 36.0);
-      EXPECT_LT((rec.steps[i - 1].cursor_px - info.targets[static_cast<std::size_t>(changes - 1)]).norm(), 30.0);
+      EXPECT_EQ(rec.steps[i].target_px(), info.targets[static_cast<std::size_t>(changes)]);
+      EXPECT_LE((rec.steps[i].cursor_px() - rec.steps[i - 1].cursor_px()).norm(), 36.0);
+      EXPECT_LT((rec.steps[i - 1].cursor_px() - info.targets[static_cast<std::size_t>(changes - 1)]).norm(), 30.0);
     }
   }
   EXPECT_EQ(changes + (m.status == "hit" ? 1 : 0), m.targets_hit);
@@ -256,7 +256,7 @@ TEST(TaskSession, SameSeed_FastRunsGiveIdenticalStepRecords) {
   cfg.method = core::ControlMethod::proposed;
   cfg.seed = 3;
   cfg.trials = draw_targets(cfg.task, 3, cfg.seed);
-  std::vector<StepRecord> runs[2];
+  std::vector<core::Step> runs[2];
   for (auto& out : runs) {
     Recorder rec;
     Built b = build(cfg, rec);
@@ -267,7 +267,7 @@ TEST(TaskSession, SameSeed_FastRunsGiveIdenticalStepRecords) {
   ASSERT_EQ(runs[0].size(), runs[1].size());
   ASSERT_GT(runs[0].size(), 10u);
   for (std::size_t i = 0; i < runs[0].size(); ++i) {
-    const StepRecord &a = runs[0][i], &c = runs[1][i];
+    const core::Step &a = runs[0][i], &c = runs[1][i];
     SCOPED_TRACE("step " + std::to_string(i));
     EXPECT_EQ(a.trial_index, c.trial_index);
     EXPECT_EQ(a.attempt, c.attempt);
@@ -278,11 +278,11 @@ TEST(TaskSession, SameSeed_FastRunsGiveIdenticalStepRecords) {
     EXPECT_EQ(a.alpha, c.alpha);
     EXPECT_EQ(a.d, c.d);
     EXPECT_EQ(a.speed_px_s, c.speed_px_s);
-    EXPECT_EQ(a.velocity_px_s, c.velocity_px_s);
-    EXPECT_EQ(a.cursor_px, c.cursor_px);
-    EXPECT_EQ(a.target_px, c.target_px);
-    EXPECT_EQ(a.tcp_mm, c.tcp_mm);  // bit for bit: the arm too
-    EXPECT_EQ(a.projected_mm, c.projected_mm);
+    EXPECT_EQ(a.velocity_px_s(), c.velocity_px_s());
+    EXPECT_EQ(a.cursor_px(), c.cursor_px());
+    EXPECT_EQ(a.target_px(), c.target_px());
+    EXPECT_EQ(a.tcp_mm(), c.tcp_mm());  // bit for bit: the arm too
+    EXPECT_EQ(a.projected_mm(), c.projected_mm());
     EXPECT_EQ(a.tracking_error_mm, c.tracking_error_mm);
   }
 }
@@ -303,7 +303,7 @@ TEST(TaskSession, StopFromAnotherThread_AbortsTheTrial_ArmAtRest) {
   ASSERT_FALSE(rec.trials.empty());
   EXPECT_EQ(rec.trials.back().second.status, "aborted");
   EXPECT_EQ(rec.trials.back().second.n_steps,
-            static_cast<int>(std::count_if(rec.steps.begin(), rec.steps.end(), [&](const StepRecord& s) {
+            static_cast<int>(std::count_if(rec.steps.begin(), rec.steps.end(), [&](const core::Step& s) {
               return s.trial_index == rec.trials.back().first.trial_index && s.attempt == rec.trials.back().first.attempt;
             })));
   EXPECT_EQ(rec.started.size(), rec.trials.size());  // every started trial was ended
@@ -367,7 +367,7 @@ TEST(TaskSession, NanSource_StepsSkippedWithAlerts_NoMotion) {
   EXPECT_EQ(rec.trials[0].second.status, "failed");
   // Steps decided after the first NaN chunk are skipped: cls -1, the cursor stays, an alert each.
   int skipped = 0;
-  const StepRecord* first_skip = nullptr;
+  const core::Step* first_skip = nullptr;
   for (const auto& s : rec.steps) {
     const double clock_t = rec.trials[0].first.start_t_s + s.t_s - cfg.task.step_s;  // decision time (session = clock)
     if (clock_t > nan_from + 0.1) {
@@ -376,9 +376,9 @@ TEST(TaskSession, NanSource_StepsSkippedWithAlerts_NoMotion) {
     if (s.cls == -1) {
       ++skipped;
       if (!first_skip) first_skip = &s;
-      EXPECT_EQ(s.velocity_px_s, Eigen::Vector2d::Zero());
-      EXPECT_EQ(s.cursor_px, first_skip->cursor_px);
-      EXPECT_LT((s.tcp_mm - first_skip->tcp_mm).norm(), 1.0);
+      EXPECT_EQ(s.velocity_px_s(), Eigen::Vector2d::Zero());
+      EXPECT_EQ(s.cursor_px(), first_skip->cursor_px());
+      EXPECT_LT((s.tcp_mm() - first_skip->tcp_mm()).norm(), 1.0);
     }
   }
   EXPECT_GE(skipped, 8);

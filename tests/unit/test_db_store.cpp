@@ -114,6 +114,8 @@ protected:
     s.projected_x_mm = 4.0;
     s.projected_y_mm = 5.0;
     s.tracking_error_mm = 0.75;
+    s.gaze = (k + 3) % 8;
+    s.gaze_changes = k % 3;
     return s;
   }
 };
@@ -561,6 +563,8 @@ TEST_F(StoreTest, Steps_RoundTripEveryColumnInKOrder) {
                       {g.tcp_z_mm, want.tcp_z_mm}, {g.projected_x_mm, want.projected_x_mm},
                       {g.projected_y_mm, want.projected_y_mm}, {g.tracking_error_mm, want.tracking_error_mm}})
     EXPECT_DOUBLE_EQ(x, y);
+  EXPECT_EQ(g.gaze, want.gaze);
+  EXPECT_EQ(g.gaze_changes, want.gaze_changes);
   EXPECT_EQ(got[2].cls, -1);
   EXPECT_TRUE(std::isnan(got[2].alpha));
   EXPECT_TRUE(got[2].rho.empty());

@@ -10,12 +10,14 @@ namespace {
 using namespace reach;
 using namespace reach::task;
 
-StepRecord step(double t, Eigen::Vector2d cursor, Eigen::Vector2d target, double speed, double te_mm) {
-  StepRecord s;
+core::Step step(double t, Eigen::Vector2d cursor, Eigen::Vector2d target, double speed, double te_mm) {
+  core::Step s;
   s.t_s = t;
   s.cls = 1;
-  s.cursor_px = cursor;
-  s.target_px = target;
+  s.cursor_x_px = cursor.x();
+  s.cursor_y_px = cursor.y();
+  s.target_x_px = target.x();
+  s.target_y_px = target.y();
   s.speed_px_s = speed;
   s.tracking_error_mm = te_mm;
   return s;
@@ -23,7 +25,7 @@ StepRecord step(double t, Eigen::Vector2d cursor, Eigen::Vector2d target, double
 
 TEST(TaskMetrics, HitTrial_ReachingTimeIsTheLastStep_DistancesToTheTarget) {
   const Eigen::Vector2d tg(100, 100);
-  std::vector<StepRecord> steps{step(0.5, {160, 100}, tg, 30, 1.0), step(1.0, {120, 100}, tg, 20, 2.0),
+  std::vector<core::Step> steps{step(0.5, {160, 100}, tg, 30, 1.0), step(1.0, {120, 100}, tg, 20, 2.0),
                                 step(1.5, {110, 100}, tg, 20, 3.0), step(2.0, {100, 110}, tg, 20, 4.0),
                                 step(2.5, {100, 104}, tg, 20, 6.0)};
   const TrialMetrics m = compute_metrics(steps, "hit", 25.0, 1000.0, 1);
@@ -44,7 +46,7 @@ TEST(TaskMetrics, HitTrial_ReachingTimeIsTheLastStep_DistancesToTheTarget) {
 
 TEST(TaskMetrics, FailedTrial_HasNoReachingTime_AndOneFastStepFailsDeceleration) {
   const Eigen::Vector2d tg(0, 0);
-  std::vector<StepRecord> steps{step(0.5, {30, 40}, tg, 10, 0), step(1.0, {30, 40}, tg, 10, 0),
+  std::vector<core::Step> steps{step(0.5, {30, 40}, tg, 10, 0), step(1.0, {30, 40}, tg, 10, 0),
                                 step(1.5, {30, 40}, tg, 25, 0), step(2.0, {6, 8}, tg, 10, 0)};
   const TrialMetrics m = compute_metrics(steps, "failed", 25.0, 1000.0, 0);
   EXPECT_FALSE(m.reaching_time_s.has_value());
@@ -57,7 +59,7 @@ TEST(TaskMetrics, FailedTrial_HasNoReachingTime_AndOneFastStepFailsDeceleration)
 
 TEST(TaskMetrics, FewerThanFourSteps_LastFourUsesWhatThereIs_NoDecelerationVerdict) {
   const Eigen::Vector2d tg(0, 0);
-  std::vector<StepRecord> steps{step(0.5, {3, 4}, tg, 10, 1), step(1.0, {6, 8}, tg, 10, 3)};
+  std::vector<core::Step> steps{step(0.5, {3, 4}, tg, 10, 1), step(1.0, {6, 8}, tg, 10, 3)};
   const TrialMetrics m = compute_metrics(steps, "aborted", 25.0, 1000.0, 0);
   EXPECT_DOUBLE_EQ(m.last4_distance_px, 7.5);
   EXPECT_FALSE(m.deceleration_success.has_value());
@@ -68,14 +70,14 @@ TEST(TaskMetrics, FewerThanFourSteps_LastFourUsesWhatThereIs_NoDecelerationVerdi
 
 TEST(TaskMetrics, MultiTarget_DistancesUseTheLastCurrentTarget_TargetChangesCountAsHits) {
   const Eigen::Vector2d a(100, 100), b(500, 300);
-  std::vector<StepRecord> steps{step(0.5, {100, 100}, a, 20, 0), step(1.0, {110, 100}, b, 20, 0),
+  std::vector<core::Step> steps{step(0.5, {100, 100}, a, 20, 0), step(1.0, {110, 100}, b, 20, 0),
                                 step(1.5, {130, 100}, b, 20, 0), step(2.0, {150, 100}, b, 20, 0),
                                 step(2.5, {170, 100}, b, 20, 0)};
   const TrialMetrics m = compute_metrics(steps, "failed", 25.0, 1000.0, 0);
   EXPECT_EQ(m.targets_hit, 1);
   EXPECT_DOUBLE_EQ(m.final_distance_px, (Eigen::Vector2d(170, 100) - b).norm());
   double mean = 0;
-  for (int i = 1; i < 5; ++i) mean += (steps[i].cursor_px - b).norm() / 4;
+  for (int i = 1; i < 5; ++i) mean += (steps[i].cursor_px() - b).norm() / 4;
   EXPECT_DOUBLE_EQ(m.last4_distance_px, mean);
 }
 

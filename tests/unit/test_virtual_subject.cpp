@@ -510,6 +510,50 @@ TEST(TaskGaze, Choose_FollowsThePapersInstructions) {
   EXPECT_EQ(TaskGaze::choose(centre, {629, 310}, 90), kRightHigh);
 }
 
+// The stimulus the gaze settles on for a cursor and target (reaction and saccade waited out).
+int settled(TaskGaze& g, ScreenPoint cursor, ScreenPoint target, double& t) {
+  g.set_task(cursor, target);
+  g.gaze(t);
+  t += 1.0;
+  return g.gaze(t);
+}
+
+TEST(TaskGaze, AxisRuns_StayOnOneAxisUntilItsErrorIsWithinTolerance_ThenTurn) {
+  TaskGaze::Params p{0.3, 0.1, 100};
+  p.path = GazePath::axis_runs;
+  p.axis_tolerance_px = 20;
+  TaskGaze g(p);
+  double t = 0;
+  // Target 300 px right and 200 px down: the run starts on the larger error (horizontal) ...
+  EXPECT_EQ(settled(g, {100, 100}, {400, 300}, t), kRightHigh);
+  // ... and stays on it while the other error is now the larger (larger_error would turn here).
+  EXPECT_EQ(settled(g, {300, 100}, {400, 300}, t), kRightHigh);
+  EXPECT_EQ(TaskGaze::choose({300, 100}, {400, 300}, 100), kDownHigh);
+  // Within 20 px horizontally: turn down; near the target the dim one.
+  EXPECT_EQ(settled(g, {385, 100}, {400, 300}, t), kDownHigh);
+  EXPECT_EQ(settled(g, {385, 220}, {400, 300}, t), kDownLow);
+  // The horizontal error grew back (a wrong step) while the vertical run goes on: stay down ...
+  EXPECT_EQ(settled(g, {360, 250}, {400, 300}, t), kDownLow);
+  // ... until the vertical error is within tolerance: then turn back to the horizontal.
+  EXPECT_EQ(settled(g, {360, 290}, {400, 300}, t), kRightLow);
+  // Both within tolerance: the eyes stay where they are.
+  EXPECT_EQ(settled(g, {395, 290}, {400, 300}, t), kRightLow);
+  EXPECT_EQ(settled(g, {405, 310}, {400, 300}, t), kLeftLow);  // the same axis, the other side
+  // A new target starts a new run on its larger error.
+  EXPECT_EQ(settled(g, {400, 300}, {420, 20}, t), kUpHigh);
+}
+
+TEST(TaskGaze, WithoutDimStimuli_TheBrightOneAtEveryDistance) {
+  TaskGaze::Params p{0.3, 0.1, 100};
+  p.dim_stimuli = false;
+  TaskGaze g(p);
+  double t = 0;
+  EXPECT_EQ(settled(g, {530, 310}, {580, 300}, t), kRightHigh);  // near: would be kRightLow
+  EXPECT_EQ(TaskGaze::choose({530, 310}, {520, 250}, 100, false), kUpHigh);
+  EXPECT_EQ(gaze_path_from_string("axis_runs"), GazePath::axis_runs);
+  EXPECT_THROW(gaze_path_from_string("zigzag"), reach::InvalidArgument);
+}
+
 TEST(TaskGaze, Timing_ReactionThenSaccadeThenNewStimulus) {
   TaskGaze g(TaskGaze::Params{0.3, 0.1, 100});
   EXPECT_EQ(g.gaze(0.0), kNoGaze);

@@ -208,24 +208,62 @@ void ExternalGaze::set(int stimulus) {
   current_.store(stimulus, std::memory_order_release);
 }
 
+const char* to_string(GazePath path) { return path == GazePath::axis_runs ? "axis_runs" : "larger_error"; }
+
+GazePath gaze_path_from_string(const std::string& name) {
+  if (name == "axis_runs") return GazePath::axis_runs;
+  if (name == "larger_error") return GazePath::larger_error;
+  throw InvalidArgument("gaze_path", "'" + name + "'", "axis_runs | larger_error");
+}
+
 TaskGaze::TaskGaze(Params params) : params_(params) {
   require_within("reaction_time_s", params.reaction_time_s, 0.0, 10.0);
   require_within("gaze_switch_s", params.gaze_switch_s, 0.0, 10.0);
   require_within("near_threshold_px", params.near_threshold_px, 0.0, 10000.0);
+  require_within("axis_tolerance_px", params.axis_tolerance_px, 0.0, 10000.0);
 }
 
 TaskGaze::Params TaskGaze::from(const SubjectParams& p) {
-  return Params{p.reaction_time_s, p.gaze_switch_s, p.near_threshold_px};
+  Params out;
+  out.reaction_time_s = p.reaction_time_s;
+  out.gaze_switch_s = p.gaze_switch_s;
+  out.near_threshold_px = p.near_threshold_px;
+  return out;
 }
 
-int TaskGaze::choose(ScreenPoint cursor, ScreenPoint target, double near_threshold_px) {
-  const double dx = target.x_px - cursor.x_px;
-  const double dy = target.y_px - cursor.y_px;  // y down: dy > 0 means the target is below
-  const bool near = std::hypot(dx, dy) < near_threshold_px;
-  int cls;
-  if (std::abs(dx) >= std::abs(dy)) cls = dx >= 0 ? 2 : 4;  // right : left
-  else cls = dy > 0 ? 3 : 1;                                 // down : up
+namespace {
+// The stimulus of a direction: classes 1 up, 2 right, 3 down, 4 left; the dim one when near.
+int stimulus_of(bool horizontal, double dx, double dy, bool near) {
+  const int cls = horizontal ? (dx >= 0 ? 2 : 4) : (dy > 0 ? 3 : 1);  // y down: dy > 0 is below
   return 2 * (cls - 1) + (near ? 1 : 0);
+}
+}  // namespace
+
+int TaskGaze::choose(ScreenPoint cursor, ScreenPoint target, double near_threshold_px, bool dim_stimuli) {
+  const double dx = target.x_px - cursor.x_px;
+  const double dy = target.y_px - cursor.y_px;
+  const bool near = dim_stimuli && std::hypot(dx, dy) < near_threshold_px;
+  return stimulus_of(std::abs(dx) >= std::abs(dy), dx, dy, near);
+}
+
+int TaskGaze::decide() {
+  if (params_.path == GazePath::larger_error)
+    return choose(cursor_, target_, params_.near_threshold_px, params_.dim_stimuli);
+  const double dx = target_.x_px - cursor_.x_px, dy = target_.y_px - cursor_.y_px;
+  const double tol = params_.axis_tolerance_px;
+  const bool new_target = !in_run_ || target_.x_px != run_target_.x_px || target_.y_px != run_target_.y_px;
+  if (new_target) {
+    run_horizontal_ = std::abs(dx) >= std::abs(dy);
+    run_target_ = target_;
+    in_run_ = true;
+  }
+  const double along = run_horizontal_ ? std::abs(dx) : std::abs(dy);
+  const double across = run_horizontal_ ? std::abs(dy) : std::abs(dx);
+  // This run is done: turn to the other axis if it still has an error; with both done (the
+  // cursor on the target) the eyes stay where they are.
+  if (along <= tol && across > tol) run_horizontal_ = !run_horizontal_;
+  const bool near = params_.dim_stimuli && std::hypot(dx, dy) < params_.near_threshold_px;
+  return stimulus_of(run_horizontal_, dx, dy, near);
 }
 
 void TaskGaze::set_task(ScreenPoint cursor, ScreenPoint target) {
@@ -243,6 +281,7 @@ void TaskGaze::set_task(ScreenPoint cursor, ScreenPoint target) {
 void TaskGaze::clear_task() {
   std::lock_guard lock(mutex_);
   has_task_ = false;
+  in_run_ = false;
   version_.fetch_add(1, std::memory_order_release);
 }
 
@@ -251,7 +290,7 @@ int TaskGaze::gaze(double t_s) {
   if (const auto v = version_.load(std::memory_order_acquire); v != seen_version_) {
     std::lock_guard lock(mutex_);
     seen_version_ = version_.load(std::memory_order_relaxed);
-    desired_ = has_task_ ? choose(cursor_, target_, params_.near_threshold_px) : kNoGaze;
+    desired_ = has_task_ ? decide() : kNoGaze;
     const int heading = planned_ ? next_ : current_;
     if (desired_ != heading) {
       if (desired_ == current_) {

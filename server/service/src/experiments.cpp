@@ -68,25 +68,7 @@ void store_subject(db::Store& store, std::int64_t experiment_id, const study::Su
   std::map<std::tuple<std::string, std::string, int, int>, std::vector<db::Step>> steps;
   for (const auto& s : d.steps) {
     db::Step st;
-    st.k = s.k;
-    st.t_s = s.t_s;
-    st.cls = s.cls;
-    st.rho = s.rho;
-    st.alpha = s.alpha;
-    st.d = s.d;
-    st.speed_px_s = s.speed_px_s;
-    st.vx_px_s = s.vx_px_s;
-    st.vy_px_s = s.vy_px_s;
-    st.cursor_x_px = s.cursor_x_px;
-    st.cursor_y_px = s.cursor_y_px;
-    st.target_x_px = s.target_x_px;
-    st.target_y_px = s.target_y_px;
-    st.tcp_x_mm = s.tcp_x_mm;
-    st.tcp_y_mm = s.tcp_y_mm;
-    st.tcp_z_mm = s.tcp_z_mm;
-    st.projected_x_mm = s.projected_x_mm;
-    st.projected_y_mm = s.projected_y_mm;
-    st.tracking_error_mm = s.tracking_error_mm;
+    static_cast<core::Step&>(st) = s;
     steps[{s.method, s.task, s.trial_index, s.attempt}].push_back(st);
   }
   // The targets of each (method, task) session, per trial index, from its steps.

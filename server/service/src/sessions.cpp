@@ -132,6 +132,12 @@ public:
   }
   bool realtime() const { return !fast_; }
   eeg::ExternalGaze* gaze() const { return gaze_.get(); }
+  // Whether the stimulus screen shows stimulus i (the hello's list).
+  bool shows(int stimulus) const {
+    for (const auto& st : hello_["stimuli"])
+      if (st.value("index", -1) == stimulus) return true;
+    return false;
+  }
   void mark_started() { started_ = true; }
   // An automatic pause: the arm stops, the session's clients get the alert, the store keeps it
   // as an event (queued, so it lands when a failing store writes again), and the state change
@@ -212,7 +218,7 @@ public:
     ctx_.server->publish(channel_, text, net::Priority::droppable);
   }
 
-  void on_step(const task::StepRecord& s) override {
+  void on_step(const core::Step& s) override {
     const auto it = trial_ids_.find({s.trial_index, s.attempt});
     const std::optional<std::int64_t> tid = it == trial_ids_.end() ? std::nullopt : std::optional(it->second);
     if (tid) ctx_.writer->enqueue(to_db_step(s, *tid));
@@ -433,6 +439,8 @@ json SessionManager::create(const json& body) {
   const std::string source_kind = sb.choice("kind", {"virtual", "gaze", "stream", "recording"});
   std::optional<std::int64_t> subject_seed, recording_id;
   if (source_kind == "virtual" || source_kind == "gaze") subject_seed = sb.opt_integer("subject_seed", 0, INT64_MAX);
+  // How the virtual subject looks for the target (eeg::TaskGaze): the paper's runs by default.
+  const std::string gaze_path = source_kind == "virtual" ? sb.choice("gaze_path", {"axis_runs", "larger_error"}, "axis_runs") : "";
   if (source_kind == "recording") recording_id = sb.integer("recording_id", 1, INT64_MAX);
   sb.finish();
   b.finish();
@@ -511,7 +519,8 @@ json SessionManager::create(const json& body) {
   std::shared_ptr<eeg::ExternalGaze> external;
   if (source_kind == "virtual") {
     const auto vc = eeg::VirtualSubjectConfig::for_subject(static_cast<std::uint64_t>(*subject_seed));
-    parts.task_gaze = std::make_shared<eeg::TaskGaze>(eeg::TaskGaze::from(vc.subject));
+    parts.task_gaze = std::make_shared<eeg::TaskGaze>(
+        task::task_gaze_params(vc.subject, cfg.method, eeg::gaze_path_from_string(gaze_path), cfg.task));
     parts.source = std::make_unique<eeg::VirtualSubject>(vc, parts.task_gaze, *parts.clock);
   } else if (source_kind == "gaze") {
     external = std::make_shared<eeg::ExternalGaze>();
@@ -546,6 +555,7 @@ json SessionManager::create(const json& body) {
   }
   json source = {{"kind", source_kind}};
   if (subject_seed) source["subject_seed"] = *subject_seed;
+  if (!gaze_path.empty()) source["gaze_path"] = gaze_path;
   if (recording_id) source["recording_id"] = *recording_id;
   const json accepted = {{"subject_id", subject_id}, {"model_id", model->id},         {"method", method},
                          {"task", task_name},        {"targets", targets},            {"n_trials", cfg.trials.size()},
@@ -554,6 +564,10 @@ json SessionManager::create(const json& body) {
   const db::Session rec = ctx_.store->insert_session(subject_id, model->id, accepted);
 
   json hello = base_hello("", pace);
+  // The stimulus screen draws these only: DV and DAV show the bright four.
+  json shown = json::array();
+  for (const int i : task::shown_stimuli(cfg.method)) shown.push_back(hello["stimuli"].at(static_cast<std::size_t>(i)));
+  hello["stimuli"] = shown;
   hello["session_id"] = rec.id;
   hello["method"] = method;
   hello["task"] = task_name;
@@ -716,7 +730,8 @@ void SessionManager::on_message(std::int64_t id, const std::shared_ptr<net::WsCo
       }
       b.finish();
       if (!live || !live->gaze()) throw ApiError(409, "ws.not_applicable", "this session's EEG does not follow the pointer (source kind gaze)", "type");
-      live->gaze()->set(stimulus);
+      // A stimulus this session does not show flickers nowhere: the eyes rest on a dark square.
+      live->gaze()->set(stimulus != eeg::kNoGaze && !live->shows(stimulus) ? eeg::kNoGaze : stimulus);
     } else if (type == "frames") {
       db::FrameReport f;
       f.session_id = id;

@@ -1,5 +1,7 @@
 #include "reach/service/views.hpp"
 
+#include "reach/study/tables.hpp"
+
 #include <cmath>
 #include <sstream>
 
@@ -79,7 +81,7 @@ json trial_json(const db::Trial& t) {
           {"created_utc", t.created_utc}};
 }
 
-json step_json(const db::Step& s) {
+json step_json(const core::Step& s) {
   return {{"k", s.k},
           {"t", s.t_s},
           {"class", s.cls},
@@ -92,7 +94,9 @@ json step_json(const db::Step& s) {
           {"target", json::array({s.target_x_px, s.target_y_px})},
           {"robot_tcp", json::array({s.tcp_x_mm, s.tcp_y_mm, s.tcp_z_mm})},
           {"projected", json::array({s.projected_x_mm, s.projected_y_mm})},
-          {"tracking_error_mm", s.tracking_error_mm}};
+          {"tracking_error_mm", s.tracking_error_mm},
+          {"gaze", s.gaze},
+          {"gaze_changes", s.gaze_changes}};
 }
 
 json event_json(const db::Event& e) {
@@ -116,33 +120,15 @@ json metrics_json(const task::TrialMetrics& m) {
           {"tracking_error_final_norm", num(m.tracking_error_final_norm)}};
 }
 
-db::Step to_db_step(const task::StepRecord& s, std::int64_t trial_id) {
+db::Step to_db_step(const core::Step& s, std::int64_t trial_id) {
   db::Step d;
+  static_cast<core::Step&>(d) = s;
   d.trial_id = trial_id;
-  d.k = s.k;
-  d.t_s = s.t_s;
-  d.cls = s.cls;
-  d.rho = s.rho;
-  d.alpha = s.alpha;
-  d.d = s.d;
-  d.speed_px_s = s.speed_px_s;
-  d.vx_px_s = s.velocity_px_s.x();
-  d.vy_px_s = s.velocity_px_s.y();
-  d.cursor_x_px = s.cursor_px.x();
-  d.cursor_y_px = s.cursor_px.y();
-  d.target_x_px = s.target_px.x();
-  d.target_y_px = s.target_px.y();
-  d.tcp_x_mm = s.tcp_mm.x();
-  d.tcp_y_mm = s.tcp_mm.y();
-  d.tcp_z_mm = s.tcp_mm.z();
-  d.projected_x_mm = s.projected_mm.x();
-  d.projected_y_mm = s.projected_mm.y();
-  d.tracking_error_mm = s.tracking_error_mm;
   return d;
 }
 
-json step_message(const task::StepRecord& s, std::optional<std::int64_t> trial_id) {
-  json j = step_json(to_db_step(s, trial_id.value_or(0)));
+json step_message(const core::Step& s, std::optional<std::int64_t> trial_id) {
+  json j = step_json(s);
   j["type"] = "step";
   j["trial_id"] = opt(trial_id);
   j["trial_index"] = s.trial_index;
@@ -217,24 +203,26 @@ json base_hello(const std::string& role, const std::string& pace) {
           {"server_version", REACH_VERSION}};
 }
 
+namespace {
+const std::vector<std::string>& trial_csv_context() {
+  static const std::vector<std::string> names = {"trial_id", "session_id", "subject_id", "method", "task",
+                                                 "index", "attempt", "status"};
+  return names;
+}
+}  // namespace
+
 std::string trials_csv_header() {
-  return "trial_id,session_id,subject_id,method,task,index,attempt,status,k,t_s,class,rho_0,rho_1,rho_2,rho_3,alpha,d,"
-         "speed_px_s,vx_px_s,vy_px_s,cursor_x_px,cursor_y_px,target_x_px,target_y_px,tcp_x_mm,tcp_y_mm,tcp_z_mm,"
-         "projected_x_mm,projected_y_mm,tracking_error_mm\r\n";
+  std::ostringstream o;
+  study::write_step_csv_header(o, trial_csv_context());
+  return o.str();
 }
 
 std::string trial_csv_rows(const db::Trial& t, const std::vector<db::Step>& steps) {
+  const std::vector<std::string> context = {std::to_string(t.id), std::to_string(t.session_id),
+                                            std::to_string(t.subject_id), t.method, t.task,
+                                            std::to_string(t.index), std::to_string(t.attempt), t.status};
   std::ostringstream o;
-  o.precision(17);
-  for (const auto& s : steps) {
-    o << t.id << ',' << t.session_id << ',' << t.subject_id << ',' << t.method << ',' << t.task << ',' << t.index << ','
-      << t.attempt << ',' << t.status << ',' << s.k << ',' << s.t_s << ',' << s.cls;
-    for (int i = 0; i < 4; ++i) o << ',' << (i < static_cast<int>(s.rho.size()) ? s.rho[i] : 0.0);
-    o << ',' << s.alpha << ',' << s.d << ',' << s.speed_px_s << ',' << s.vx_px_s << ',' << s.vy_px_s << ','
-      << s.cursor_x_px << ',' << s.cursor_y_px << ',' << s.target_x_px << ',' << s.target_y_px << ',' << s.tcp_x_mm
-      << ',' << s.tcp_y_mm << ',' << s.tcp_z_mm << ',' << s.projected_x_mm << ',' << s.projected_y_mm << ','
-      << s.tracking_error_mm << "\r\n";
-  }
+  for (const auto& s : steps) study::write_step_csv_row(o, context, s);
   return o.str();
 }
 

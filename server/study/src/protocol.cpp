@@ -38,7 +38,7 @@ struct Collector : task::SessionObserver {
   bool keep_steps = true;
   std::vector<TrialRow>* trials = nullptr;
   std::vector<StepRow>* steps = nullptr;
-  void on_step(const task::StepRecord& s) override {
+  void on_step(const core::Step& s) override {
     if (keep_steps) steps->push_back(step_row(subject, method, kind, s));
   }
   void on_trial_ended(const task::TrialInfo& i, const task::TrialMetrics& m) override {
@@ -89,7 +89,7 @@ SubjectData run_subject(const StudyConfig& config, int index) {
   calib::ProtocolParams protocol;
   protocol.seed = derive(config.seed, index, kCalibOrder);
   eeg::SimulatedClock calib_clock;
-  auto calib_cfg = eeg::VirtualSubjectConfig::for_subject(subject_seed);
+  auto calib_cfg = eeg::VirtualSubjectConfig::for_subject(subject_seed, config.cohort);
   calib_cfg.noise_seed = derive(config.seed, index, kCalibNoise);
   eeg::VirtualSubject calib_subject(
       calib_cfg, std::make_shared<eeg::ScriptedGaze>(calib::gaze_schedule(calib::calibration_schedule(protocol))),
@@ -110,6 +110,8 @@ SubjectData run_subject(const StudyConfig& config, int index) {
   out.info.v_cons_px_s = trained.report.v_cons_px_s;
   out.features_high = trained.report.features_high;
   out.features_low = trained.report.features_low;
+  if (out.features_high.rows() > 0) out.calib_d_high = model.brightness.posterior_difference(out.features_high);
+  if (out.features_low.rows() > 0) out.calib_d_low = model.brightness.posterior_difference(out.features_low);
   out.info.n_high = static_cast<int>(out.features_high.rows());
   out.info.n_low = static_cast<int>(out.features_low.rows());
   if (config.progress) config.progress(1, 0);  // the runner counts; (1, 0) = "one more session"
@@ -135,11 +137,12 @@ SubjectData run_subject(const StudyConfig& config, int index) {
       const std::uint64_t session_tag = kSession + 3 * (kind == task::TaskKind::single ? 0 : 1) + method_idx(method);
       cfg.seed = derive(config.seed, index, session_tag + 100);
       auto clock = std::make_shared<eeg::SimulatedClock>();
-      auto vcfg = eeg::VirtualSubjectConfig::for_subject(subject_seed);
+      auto vcfg = eeg::VirtualSubjectConfig::for_subject(subject_seed, config.cohort);
       vcfg.noise_seed = derive(config.seed, index, session_tag);
       task::SessionParts parts;
       parts.clock = clock;
-      parts.task_gaze = std::make_shared<eeg::TaskGaze>(eeg::TaskGaze::from(vcfg.subject));
+      parts.task_gaze =
+          std::make_shared<eeg::TaskGaze>(task::task_gaze_params(vcfg.subject, method, config.gaze_path, cfg.task));
       parts.source = std::make_unique<eeg::VirtualSubject>(vcfg, parts.task_gaze, *clock);
       parts.arm = std::make_unique<sim::SimArm>();
       parts.model = model;

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "reach/core/errors.hpp"
+#include "reach/study/gaze.hpp"
 #include "reach/study/svg.hpp"
 
 namespace reach::study {
@@ -671,6 +672,7 @@ std::string report_markdown(const ReportInputs& in, const Analysis& a) {
   }
   md << "\n";
   speed_diagnostics(md, in);
+  gaze_section(md, summarise_gaze(in.steps));
   {
     const Diagnostics dg = diagnose(in);
     md << "### Behind the numbers: approach and hold (hit targets)\n\n"

@@ -46,33 +46,13 @@ TrialRow trial_row(const std::string& subject, int order, const task::TrialInfo&
   return r;
 }
 
-StepRow step_row(const std::string& subject, const std::string& method, const std::string& task,
-                 const task::StepRecord& s) {
+StepRow step_row(const std::string& subject, const std::string& method, const std::string& task, const core::Step& s) {
   StepRow r;
+  static_cast<core::Step&>(r) = s;
+  r.decode_latency_s = 0.0;  // wall time: the tables are reproducible
   r.subject = subject;
   r.method = method;
   r.task = task;
-  r.trial_index = s.trial_index;
-  r.attempt = s.attempt;
-  r.k = s.k;
-  r.t_s = s.t_s;
-  r.cls = s.cls;
-  r.d = s.d;
-  r.speed_px_s = s.speed_px_s;
-  r.vx_px_s = s.velocity_px_s.x();
-  r.vy_px_s = s.velocity_px_s.y();
-  r.cursor_x_px = s.cursor_px.x();
-  r.cursor_y_px = s.cursor_px.y();
-  r.target_x_px = s.target_px.x();
-  r.target_y_px = s.target_px.y();
-  r.tcp_x_mm = s.tcp_mm.x();
-  r.tcp_y_mm = s.tcp_mm.y();
-  r.projected_x_mm = s.projected_mm.x();
-  r.projected_y_mm = s.projected_mm.y();
-  r.tracking_error_mm = s.tracking_error_mm;
-  r.rho = s.rho;
-  r.alpha = s.alpha;
-  r.tcp_z_mm = s.tcp_mm.z();
   return r;
 }
 
@@ -92,16 +72,34 @@ void write_trials_csv(std::ostream& out, const std::vector<TrialRow>& rows) {
         << number(r.tracking_error_final_norm) << "\n";
 }
 
+void write_step_csv_header(std::ostream& out, const std::vector<std::string>& context) {
+  for (const auto& c : context) out << c << ',';
+  out << 'k';
+  for (const auto& f : core::step_fields()) {
+    if (!f.values) out << ',' << f.name;
+    for (int i = 0; i < f.n_values; ++i) out << ',' << f.name << '_' << i;
+  }
+  out << "\n";
+}
+
+void write_step_csv_row(std::ostream& out, const std::vector<std::string>& context, const core::Step& s) {
+  for (const auto& c : context) out << c << ',';
+  out << s.k;
+  for (const auto& f : core::step_fields()) {
+    if (f.integer) out << ',' << s.*f.integer;
+    if (f.real) out << ',' << number(s.*f.real);
+    for (int i = 0; i < f.n_values; ++i) {  // a skipped step has no rho: empty cells
+      const auto& v = s.*f.values;
+      out << ',' << (static_cast<std::size_t>(i) < v.size() ? number(v[static_cast<std::size_t>(i)]) : std::string());
+    }
+  }
+  out << "\n";
+}
+
 void write_steps_csv(std::ostream& out, const std::vector<StepRow>& rows) {
-  out << "subject,method,task,trial_index,attempt,k,t_s,cls,d,speed_px_s,vx_px_s,vy_px_s,cursor_x_px,cursor_y_px,"
-         "target_x_px,target_y_px,tcp_x_mm,tcp_y_mm,projected_x_mm,projected_y_mm,tracking_error_mm\n";
+  write_step_csv_header(out, {"subject", "method", "task", "trial_index", "attempt"});
   for (const auto& r : rows)
-    out << r.subject << ',' << r.method << ',' << r.task << ',' << r.trial_index << ',' << r.attempt << ',' << r.k
-        << ',' << number(r.t_s) << ',' << r.cls << ',' << number(r.d) << ',' << number(r.speed_px_s) << ','
-        << number(r.vx_px_s) << ',' << number(r.vy_px_s) << ',' << number(r.cursor_x_px) << ','
-        << number(r.cursor_y_px) << ',' << number(r.target_x_px) << ',' << number(r.target_y_px) << ','
-        << number(r.tcp_x_mm) << ',' << number(r.tcp_y_mm) << ',' << number(r.projected_x_mm) << ','
-        << number(r.projected_y_mm) << ',' << number(r.tracking_error_mm) << "\n";
+    write_step_csv_row(out, {r.subject, r.method, r.task, std::to_string(r.trial_index), std::to_string(r.attempt)}, r);
 }
 
 void write_subjects_csv(std::ostream& out, const std::vector<SubjectRow>& rows) {

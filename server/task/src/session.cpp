@@ -9,6 +9,8 @@
 #include "reach/core/errors.hpp"
 #include "reach/task/session.hpp"
 
+#include "reach/task/gaze_trace.hpp"
+
 namespace reach::task {
 
 namespace {
@@ -59,13 +61,15 @@ struct SessionRunner::Impl {
   int trial = -1, attempt = 0, target_index = 0, on_target = 0, targets_hit = 0;
   int n_decisions = 0;                         // decisions taken in this trial
   double trial_start = 0.0, next_decision = 0.0, next_frame = 0.0, rest_start = 0.0;
-  std::vector<StepRecord> steps;
+  std::vector<core::Step> steps;
+  GazeTrace gaze_trace;              // a virtual subject's gaze markers
+  std::int64_t stream_end = 0;       // stream index after the last sample given to the decoder
   TrialInfo info;
   Eigen::Vector2d cursor, cursor_from, cursor_to;  // px: now (at the last step end), move of the step in flight
   Eigen::Vector2d move_v = Eigen::Vector2d::Zero(); // px/s, effective (clamped) velocity of the step in flight
   double move_start = 0.0;
   bool pending = false;
-  StepRecord pending_rec;
+  core::Step pending_rec;
   int next_trial = 0, next_attempt = 0;
   bool rest_stopped = false, rest_settled = false;
   bool edge_alerted = false, watchdog_seen = false, disconnected_seen = false;
@@ -217,6 +221,8 @@ struct SessionRunner::Impl {
       }
     }
     for (const auto& c : p.chunks) {
+      gaze_trace.add(c.events);
+      stream_end = c.end_sample();
       try {
         decoder.push(c.data.cast<double>());
       } catch (const std::exception& e) {
@@ -302,7 +308,7 @@ struct SessionRunner::Impl {
   }
 
   void decide(double T) {
-    StepRecord r;
+    core::Step r;
     r.trial_index = trial;
     r.attempt = attempt;
     r.k = static_cast<int>(steps.size());
@@ -325,13 +331,17 @@ struct SessionRunner::Impl {
         r.alpha = dec.alpha;
         r.d = d;
         r.speed_px_s = law->last_speed();
-        r.velocity_px_s = v;
+        r.vx_px_s = v.x();
+        r.vy_px_s = v.y();
         ok = true;
       } catch (const std::exception& e) {
         why = e.what();
       }
     }
     r.decode_latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    const WindowGaze g = gaze_trace.window(stream_end, decoder.window_samples());
+    r.gaze = g.stimulus;
+    r.gaze_changes = g.changes;
     cursor_from = cursor;
     move_start = T;
     if (ok) {
@@ -354,14 +364,20 @@ struct SessionRunner::Impl {
     pending = false;
     cursor = cursor_to;
     cursor_from = cursor;
-    StepRecord r = std::move(pending_rec);
+    core::Step r = std::move(pending_rec);
     r.t_s = T - trial_start;
-    r.cursor_px = cursor;
-    r.target_px = target();
+    r.cursor_x_px = cursor.x();
+    r.cursor_y_px = cursor.y();
+    r.target_x_px = target().x();
+    r.target_y_px = target().y();
     const sim::ArmState s = parts.arm->state();
     const Eigen::Vector3d tcp = s.tcp_pose.translation();
-    r.tcp_mm = tcp * 1000.0;
-    r.projected_mm = mapping.position_m(cursor) * 1000.0;
+    r.tcp_x_mm = tcp.x() * 1000.0;
+    r.tcp_y_mm = tcp.y() * 1000.0;
+    r.tcp_z_mm = tcp.z() * 1000.0;
+    const Eigen::Vector2d projected = mapping.position_m(cursor) * 1000.0;
+    r.projected_x_mm = projected.x();
+    r.projected_y_mm = projected.y();
     r.tracking_error_mm = mapping.tracking_error(cursor, tcp.head<2>()).mm;
     steps.push_back(r);
     {

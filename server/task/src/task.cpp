@@ -105,6 +105,22 @@ void SessionConfig::validate() const {
   }
 }
 
+std::vector<int> shown_stimuli(core::ControlMethod method) {
+  if (shows_dim_stimuli(method)) return {0, 1, 2, 3, 4, 5, 6, 7};
+  return {eeg::kUpHigh, eeg::kRightHigh, eeg::kDownHigh, eeg::kLeftHigh};
+}
+
+bool shows_dim_stimuli(core::ControlMethod method) { return method == core::ControlMethod::proposed; }
+
+eeg::TaskGaze::Params task_gaze_params(const eeg::SubjectParams& subject, core::ControlMethod method,
+                                       eeg::GazePath path, const TaskParams& task) {
+  eeg::TaskGaze::Params p = eeg::TaskGaze::from(subject);
+  p.path = path;
+  p.axis_tolerance_px = task.hit_radius_px / std::sqrt(2.0);
+  p.dim_stimuli = shows_dim_stimuli(method);
+  return p;
+}
+
 std::vector<std::vector<Eigen::Vector2d>> draw_targets(const TaskParams& task, int n_trials, std::uint64_t seed,
                                                        const core::Workspace& workspace) {
   require_within("n_trials", n_trials, 1, 10000);
@@ -123,21 +139,22 @@ std::vector<std::vector<Eigen::Vector2d>> draw_targets(const TaskParams& task, i
   return trials;
 }
 
-TrialMetrics compute_metrics(const std::vector<StepRecord>& steps, const std::string& status, double v_cons_px_s,
+TrialMetrics compute_metrics(const std::vector<core::Step>& steps, const std::string& status, double v_cons_px_s,
                              double board_diagonal_mm, int failures) {
   TrialMetrics m;
   m.status = status;
   m.failures = failures;
   m.n_steps = static_cast<int>(steps.size());
   if (steps.empty()) return m;
-  const StepRecord& last = steps.back();
+  const core::Step& last = steps.back();
   if (status == "hit") m.reaching_time_s = last.t_s;
   // Distances to the target of the last step (multi: the last target that was current).
-  const Eigen::Vector2d target = last.target_px;
-  m.final_distance_px = (last.cursor_px - target).norm();
+  const Eigen::Vector2d target = last.target_px();
+  auto distance = [&](const core::Step& s) { return (s.cursor_px() - target).norm(); };
+  m.final_distance_px = distance(last);
   const std::size_t n4 = std::min<std::size_t>(4, steps.size());
   double sum = 0.0;
-  for (std::size_t i = steps.size() - n4; i < steps.size(); ++i) sum += (steps[i].cursor_px - target).norm();
+  for (std::size_t i = steps.size() - n4; i < steps.size(); ++i) sum += distance(steps[i]);
   m.last4_distance_px = sum / static_cast<double>(n4);
   // Every method gets it; DAV and DV move at v_cons itself, so they never pass (strict <).
   if (steps.size() >= 4) {
@@ -148,7 +165,7 @@ TrialMetrics compute_metrics(const std::vector<StepRecord>& steps, const std::st
   // Targets hit: every change of target was a hit, and a "hit" trial hit its last one.
   int changes = 0;
   for (std::size_t i = 1; i < steps.size(); ++i)
-    if (steps[i].target_px != steps[i - 1].target_px) ++changes;
+    if (steps[i].target_px() != steps[i - 1].target_px()) ++changes;
   m.targets_hit = changes + (status == "hit" ? 1 : 0);
   double te = 0.0;
   for (const auto& s : steps) te += s.tracking_error_mm;

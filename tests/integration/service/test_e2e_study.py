@@ -42,12 +42,15 @@ def main(reach):
         check(rec["origin"] == "calibration" and rec["n_channels"] == 9 and rec["n_samples"] > 100000, "recording %s" % rec)
 
         # Sessions: single (8 targets) and multi (3 trials), each method, same seed → same targets.
+        # The single-target sessions keep the gaze path the deceleration criterion below was
+        # measured with (larger_error); the multi-target ones take the default (axis_runs).
         sessions = {}
         for task in ("single", "multi"):
             for method in METHODS:
+                source = {"kind": "virtual", "gaze_path": "larger_error"} if task == "single" else {"kind": "virtual"}
                 s = srv.call("POST", "/api/v1/sessions", op,
                              {"subject_id": subject["id"], "method": method, "task": task,
-                              "source": {"kind": "virtual"}, "pace": "fast", "seed": 7}, expect=201,
+                              "source": source, "pace": "fast", "seed": 7}, expect=201,
                              schema="schemas/session.json").json()
                 sessions[(task, method)] = s
         targets = {task: {sessions[(task, m)]["config"]["targets"].__repr__() for m in METHODS} for task in ("single", "multi")}
@@ -59,6 +62,16 @@ def main(reach):
         ws = srv.ws(watched["ws"], op)
         hello = receive_json(ws)
         check(hello["type"] == "hello" and hello["session_id"] == watched["id"] and len(hello["stimuli"]) == 8, "hello %s" % hello)
+        check(sorted({st["luminance"] for st in hello["stimuli"]}) == [180, 255], "proposed layout %s" % hello["stimuli"])
+        # DV and DAV show the four bright stimuli only (paper II-E), at the indices they have.
+        for method in ("dv", "dav"):
+            w = srv.ws(sessions[("single", method)]["ws"], op)
+            h = receive_json(w)
+            w.close()
+            check([(st["index"], st["luminance"]) for st in h["stimuli"]] == [(0, 255), (2, 255), (4, 255), (6, 255)],
+                  "%s hello lists %s" % (method, [(st["index"], st["luminance"]) for st in h["stimuli"]]))
+            check(sessions[("multi", method)]["config"]["source"].get("gaze_path") == "axis_runs",
+                  "%s session source %s: axis_runs is the default" % (method, sessions[("multi", method)]["config"]["source"]))
         for s in sessions.values():
             srv.call("POST", "/api/v1/sessions/%d/start" % s["id"], op, expect=200)
         seen = {}
@@ -106,6 +119,11 @@ def main(reach):
             one = srv.call("GET", "/api/v1/trials/%d" % ended[0]["id"], op, expect=200, schema="schemas/trial-detail.json").json()
             check(len(one["steps"]) == one["metrics"]["n_steps"], "trial %d: %d steps stored, metrics say %d" % (
                 one["id"], len(one["steps"]), one["metrics"]["n_steps"]))
+            # Every step says where the virtual subject looked; DV and DAV never at a dim stimulus.
+            gazes = [st["gaze"] for st in one["steps"]]
+            check(sum(g >= 0 for g in gazes) >= 0.8 * len(gazes), "trial %d gaze %s" % (one["id"], gazes))
+            if method != "proposed":
+                check(all(g < 0 or g % 2 == 0 for g in gazes), "%s trial %d looked at a dim stimulus: %s" % (method, one["id"], gazes))
             times = [t["metrics"]["reaching_time_s"] for t in hits]
             slow = [t["metrics"]["deceleration_success"] for t in hits]
             print("%-7s %-9s %6d %4d  %12s  %9.1f  %11s  %11.2f" % (

@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "reach/core/errors.hpp"
+#include "reach/core/step.hpp"
 
 namespace reach::db {
 
@@ -129,21 +130,10 @@ struct Trial {
 };
 
 // One 0.5 s decision step of a trial (issue 6 §3): the units of the columns are in the names.
-struct Step {
+// A step as the store keeps it: the step and the trial it belongs to (trial_index and attempt
+// come from the trial when read).
+struct Step : core::Step {
   std::int64_t trial_id = 0;
-  int k = 0;                     // 0-based step index within the trial
-  double t_s = 0.0;              // trial time at the end of the step
-  int cls = -1;                  // predicted class 0..3 (0 up, 1 right, 2 down, 3 left); -1 skipped
-  std::vector<double> rho;       // (4) canonical correlations
-  double alpha = 0.0;            // PSD at the predicted frequency
-  double d = 0.0;                // posterior difference, [-1, 1]
-  double speed_px_s = 0.0;
-  double vx_px_s = 0.0, vy_px_s = 0.0;
-  double cursor_x_px = 0.0, cursor_y_px = 0.0;  // after the step's move
-  double target_x_px = 0.0, target_y_px = 0.0;
-  double tcp_x_mm = 0.0, tcp_y_mm = 0.0, tcp_z_mm = 0.0;  // robot base frame
-  double projected_x_mm = 0.0, projected_y_mm = 0.0;     // the cursor mapped to the board
-  double tracking_error_mm = 0.0;
 };
 
 struct FrameReport {

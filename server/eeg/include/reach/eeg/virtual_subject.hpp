@@ -198,34 +198,53 @@ struct ScreenPoint {
 };
 
 // (b) The paper's task instructions: look at the stimulus that moves the cursor toward the
-// target along the axis with the larger error, the bright one when the centres are at least
-// near_threshold_px apart, the dim one when closer. Reacts to a new cursor/target after
-// reaction_time_s, then spends gaze_switch_s in a saccade (no stimulus).
+// target, the bright one when the centres are at least near_threshold_px apart, the dim one
+// when closer (always the bright one when only bright stimuli are shown: DV and DAV). Which axis:
+// - larger_error: the axis with the larger error, chosen afresh at every cursor update (near
+//   the diagonal it switches almost every step);
+// - axis_runs: the paper's subjects' paths (Fig. 7, 13: "initially move downward ... as it
+//   turned to the horizontal"): start on the axis with the larger error and stay on it until its
+//   error is within axis_tolerance_px, then turn to the other (unless that one's error is within
+//   it too: then the eyes stay); a new target starts a new run.
+// Reacts to a new cursor/target after reaction_time_s, then spends gaze_switch_s in a saccade
+// (no stimulus).
+enum class GazePath { larger_error, axis_runs };
+const char* to_string(GazePath path);
+GazePath gaze_path_from_string(const std::string& name);  // InvalidArgument naming "gaze_path"
+
 class TaskGaze final : public GazePolicy {
 public:
   struct Params {
     double reaction_time_s = 0.35;
     double gaze_switch_s = 0.08;
     double near_threshold_px = 120;
+    GazePath path = GazePath::larger_error;
+    double axis_tolerance_px = 21.2;  // axis_runs: error along an axis that counts as done
+    bool dim_stimuli = true;          // false: only the bright stimuli are shown
   };
   explicit TaskGaze(Params params);
+  // The subject's timing and threshold; path, tolerance and stimuli as the defaults say.
   static Params from(const SubjectParams& p);
 
-  // The stimulus the instructions ask for (paper_stimuli() indices). Ties |dx| = |dy| go to
-  // the horizontal axis; dx = 0 on it counts as right.
-  static int choose(ScreenPoint cursor, ScreenPoint target, double near_threshold_px);
+  // The larger_error rule (paper_stimuli() indices). Ties |dx| = |dy| go to the horizontal
+  // axis; dx = 0 on it counts as right.
+  static int choose(ScreenPoint cursor, ScreenPoint target, double near_threshold_px, bool dim_stimuli = true);
 
   void set_task(ScreenPoint cursor, ScreenPoint target);  // thread-safe
   void clear_task();                                      // no target: look at nothing
   int gaze(double t_s) override;
 
 private:
+  int decide();  // under mutex_: the stimulus the instructions ask for now
+
   Params params_;
   std::mutex mutex_;
   std::atomic<std::uint64_t> version_{0};
   std::uint64_t seen_version_ = 0;
   bool has_task_ = false;
   ScreenPoint cursor_, target_;
+  bool run_horizontal_ = true, in_run_ = false;  // axis_runs: the axis of the current run
+  ScreenPoint run_target_;
   int desired_ = kNoGaze;
   int current_ = kNoGaze;
   int next_ = kNoGaze;

@@ -19,12 +19,12 @@ nlohmann::json calibration_json(const db::Calibration& c);
 nlohmann::json model_summary_json(const db::Model& m);
 nlohmann::json model_json(const db::Model& m);  // with "model"
 nlohmann::json trial_json(const db::Trial& t);
-nlohmann::json step_json(const db::Step& s);
+nlohmann::json step_json(const core::Step& s);
 nlohmann::json event_json(const db::Event& e);
 nlohmann::json metrics_json(const task::TrialMetrics& m);
 
-db::Step to_db_step(const task::StepRecord& s, std::int64_t trial_id);
-nlohmann::json step_message(const task::StepRecord& s, std::optional<std::int64_t> trial_id);
+db::Step to_db_step(const core::Step& s, std::int64_t trial_id);
+nlohmann::json step_message(const core::Step& s, std::optional<std::int64_t> trial_id);
 nlohmann::json state_message(const task::StateFrame& f, task::SessionState state);
 nlohmann::json arm_message(const sim::ArmState& a);
 
@@ -55,7 +55,7 @@ private:
   std::map<std::pair<std::string, std::string>, Group> groups_;  // (method, task)
 };
 
-// CSV of trials' steps (one row a step, the trial's columns first).
+// CSV of trials' steps (one row a step, the trial's columns first; study::write_step_csv_row).
 std::string trials_csv_header();
 std::string trial_csv_rows(const db::Trial& t, const std::vector<db::Step>& steps);
 

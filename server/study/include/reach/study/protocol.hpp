@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include "reach/core/velocity.hpp"
+#include "reach/eeg/virtual_subject.hpp"
 #include "reach/study/tables.hpp"
 
 namespace reach::study {
@@ -27,6 +28,10 @@ struct StudyConfig {
   int single_targets = 8;
   int multi_trials = 3;
   bool keep_steps = true;         // the step table (figures, steps.csv)
+  // How the virtual subjects look for the target: the paper's subjects' runs along one axis by
+  // default (eeg::TaskGaze), or today's larger-error rule.
+  eeg::GazePath gaze_path = eeg::GazePath::axis_runs;
+  eeg::CohortSpec cohort;         // the virtual cohort the subjects are drawn from
   // Called after each finished session (7 per subject: calibration + 6 tasks), from a worker
   // thread, serialised: (sessions done, sessions in all).
   std::function<void(int, int)> progress;
@@ -42,6 +47,7 @@ struct SubjectData {
   std::vector<TrialRow> trials;   // single then multi, in the order they ran
   std::vector<StepRow> steps;
   Eigen::MatrixXd features_high, features_low;  // (n, 2) raw [ρ, α] of the calibration (Fig. 5a)
+  Eigen::VectorXd calib_d_high, calib_d_low;    // d (eq. 7) of those windows under the trained model
   double experiment_time_s = 0;   // simulated session time, calibration included
 };
 

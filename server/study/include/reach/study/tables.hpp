@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "reach/core/step.hpp"
 #include "reach/task/session.hpp"
 
 namespace reach::study {
@@ -31,23 +32,12 @@ struct TrialRow {
 
 TrialRow trial_row(const std::string& subject, int order, const task::TrialInfo& info, const task::TrialMetrics& m);
 
-struct StepRow {
+// A step of the study's table: the step and who made it.
+struct StepRow : core::Step {
   std::string subject, method, task;
-  int trial_index = 0, attempt = 0, k = 0;
-  double t_s = 0;                      // trial time at the end of the step
-  int cls = -1;
-  double d = 0, speed_px_s = 0, vx_px_s = 0, vy_px_s = 0;
-  double cursor_x_px = 0, cursor_y_px = 0, target_x_px = 0, target_y_px = 0;
-  double tcp_x_mm = 0, tcp_y_mm = 0, projected_x_mm = 0, projected_y_mm = 0;
-  double tracking_error_mm = 0;
-  // Kept for the database (not written to steps.csv): the decoder's output and the TCP height.
-  std::vector<double> rho;             // (4)
-  double alpha = 0, tcp_z_mm = 0;
 };
 
-// decode_latency_s (wall time) is left out on purpose: the tables are reproducible.
-StepRow step_row(const std::string& subject, const std::string& method, const std::string& task,
-                 const task::StepRecord& s);
+StepRow step_row(const std::string& subject, const std::string& method, const std::string& task, const core::Step& s);
 
 struct SubjectRow {
   std::string subject;
@@ -60,7 +50,14 @@ struct SubjectRow {
 };
 
 void write_trials_csv(std::ostream& out, const std::vector<TrialRow>& rows);
+// subject, method, task, trial_index, attempt, then the step columns (below).
 void write_steps_csv(std::ostream& out, const std::vector<StepRow>& rows);
+
+// The one CSV layout of steps, for every file that holds them (the study's steps.csv, the
+// service's trials.csv): the caller's context columns, then k and core::step_fields() in their
+// order (rho as rho_0..rho_3, empty for a skipped step). Lines end with "\n".
+void write_step_csv_header(std::ostream& out, const std::vector<std::string>& context);
+void write_step_csv_row(std::ostream& out, const std::vector<std::string>& context, const core::Step& s);
 void write_subjects_csv(std::ostream& out, const std::vector<SubjectRow>& rows);
 // Reads what write_trials_csv wrote (header required; columns by name, extra columns ignored).
 // Throws DataError("trials_csv", ...) naming the line of a bad row.

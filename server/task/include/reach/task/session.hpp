@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 
 #include "reach/calib/model.hpp"
+#include "reach/core/step.hpp"
 #include "reach/core/velocity.hpp"
 #include "reach/eeg/source.hpp"
 #include "reach/eeg/virtual_subject.hpp"
@@ -54,6 +55,18 @@ struct TaskParams {
 // the same numbers on every platform). Single: n_trials = 8 by default, multi: 3.
 std::vector<std::vector<Eigen::Vector2d>> draw_targets(const TaskParams& task, int n_trials, std::uint64_t seed,
                                                        const core::Workspace& workspace = {});
+
+// The stimuli a session shows (paper_stimuli() indices): all eight for the proposed method;
+// for DV and DAV only the four at luminance 255 (paper §II-E: "only high-brightness stimuli were
+// used for a fair comparison", brightness plays no part in them). Calibration shows all eight.
+std::vector<int> shown_stimuli(core::ControlMethod method);
+bool shows_dim_stimuli(core::ControlMethod method);
+
+// A virtual subject following this task in a session of this method: the subject's timing and
+// threshold, the gaze path, runs that end when an axis's error is within hit_radius_px / √2
+// (both axes done puts the cursor inside the hit circle), the dim stimuli only where shown.
+eeg::TaskGaze::Params task_gaze_params(const eeg::SubjectParams& subject, core::ControlMethod method,
+                                       eeg::GazePath path, const TaskParams& task);
 
 struct SessionConfig {
   core::ControlMethod method = core::ControlMethod::proposed;
@@ -109,22 +122,6 @@ struct StateFrame {
   Eigen::Vector2d velocity_px_s{0, 0};
 };
 
-// One 0.5 s decision.
-struct StepRecord {
-  int trial_index = 0, attempt = 0, k = 0;
-  double t_s = 0.0;                    // trial time at the end of the step
-  int cls = -1;                        // 0..3, or -1 when the step was skipped (decoder error)
-  std::vector<double> rho;             // (4)
-  double alpha = 0.0, d = 0.0, speed_px_s = 0.0;
-  Eigen::Vector2d velocity_px_s{0, 0};
-  Eigen::Vector2d cursor_px{0, 0};     // after the step's move
-  Eigen::Vector2d target_px{0, 0};
-  Eigen::Vector3d tcp_mm{0, 0, 0};     // base frame
-  Eigen::Vector2d projected_mm{0, 0};  // the cursor mapped to the board
-  double tracking_error_mm = 0.0;
-  double decode_latency_s = 0.0;       // wall time of decide() + the velocity law (for /metrics)
-};
-
 // method.md §9, per trial.
 struct TrialMetrics {
   std::string status;                           // "hit" | "failed" | "aborted"
@@ -161,7 +158,7 @@ public:
   virtual ~SessionObserver() = default;
   virtual void on_state_change(SessionState /*state*/, const std::string& /*reason*/) {}
   virtual void on_frame(const StateFrame&) {}
-  virtual void on_step(const StepRecord&) {}
+  virtual void on_step(const core::Step&) {}
   virtual void on_arm(const sim::ArmState&) {}     // at the arm's snapshot rate
   virtual void on_trial_started(const TrialInfo&) {}
   virtual void on_trial_ended(const TrialInfo&, const TrialMetrics&) {}
@@ -208,7 +205,7 @@ private:
 
 // Metrics of a trial from its steps (pure, for tests and for re-analysis of stored trials).
 // steps: in order; v_cons_px_s: the model's constant speed; board diagonal in mm.
-TrialMetrics compute_metrics(const std::vector<StepRecord>& steps, const std::string& status,
+TrialMetrics compute_metrics(const std::vector<core::Step>& steps, const std::string& status,
                              double v_cons_px_s, double board_diagonal_mm, int failures);
 
 }  // namespace reach::task
