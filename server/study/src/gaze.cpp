@@ -28,7 +28,7 @@ GazeSummary summarise_gaze(const std::vector<StepRow>& steps) {
   GazeSummary g;
   using Key = std::tuple<std::string, std::string, std::string, int, int>;
   std::map<Key, std::vector<int>> trial_gaze;  // the stimuli looked at, in step order
-  std::array<std::array<double, 2>, 3> d_steady{}, d_switch{}, correct{};
+  std::array<std::array<double, 2>, 3> d_steady{}, d_switch{}, correct{}, d_correct{};
   for (const auto& s : steps) {
     const int m = method_index(s.method);
     if (m < 0) continue;
@@ -40,7 +40,10 @@ GazeSummary summarise_gaze(const std::vector<StepRow>& steps) {
     if (s.gaze_changes == 0) {
       ++sp.n_steady;
       d_steady[static_cast<std::size_t>(m)][static_cast<std::size_t>(dim)] += s.d;
-      correct[static_cast<std::size_t>(m)][static_cast<std::size_t>(dim)] += s.cls == s.gaze / 2 ? 1 : 0;
+      if (s.cls == s.gaze / 2) {
+        correct[static_cast<std::size_t>(m)][static_cast<std::size_t>(dim)] += 1;
+        d_correct[static_cast<std::size_t>(m)][static_cast<std::size_t>(dim)] += s.d;
+      }
     } else {
       ++sp.n_switch;
       d_switch[static_cast<std::size_t>(m)][static_cast<std::size_t>(dim)] += s.d;
@@ -50,6 +53,7 @@ GazeSummary summarise_gaze(const std::vector<StepRow>& steps) {
     for (std::size_t b = 0; b < 2; ++b) {
       auto& sp = g.split[m][b];
       if (sp.n_steady) sp.d_steady = d_steady[m][b] / sp.n_steady, sp.correct_steady = correct[m][b] / sp.n_steady;
+      if (correct[m][b] > 0) sp.d_steady_correct = d_correct[m][b] / correct[m][b];
       if (sp.n_switch) sp.d_switch = d_switch[m][b] / sp.n_switch;
     }
   std::array<std::array<std::vector<int>, 2>, 3> switches;
@@ -84,15 +88,15 @@ void gaze_section(std::ostringstream& md, const GazeSummary& g) {
        << num(g.median_switches[m][1], 1) << " (" << g.n_trials[m][1] << " trials) |\n";
   md << "\nd of the decoded steps by the stimulus looked at and whether the window held a switch (a window "
         "with a switch mixes two responses, or a response and none):\n\n"
-        "| method | looked at | steady windows | mean d | decoded as the gazed class | windows with a switch | "
-        "mean d |\n|---|---|---:|---:|---:|---:|---:|\n";
+        "| method | looked at | steady windows | mean d | decoded as the gazed class | mean d of those | "
+        "windows with a switch | mean d |\n|---|---|---:|---:|---:|---:|---:|---:|\n";
   for (int m = 0; m < 3; ++m)
     for (int b = 0; b < 2; ++b) {
       const auto& sp = g.split[static_cast<std::size_t>(m)][static_cast<std::size_t>(b)];
       if (!sp.n_steady && !sp.n_switch) continue;
       md << "| " << names[m] << " | " << (b ? "dim (180)" : "bright (255)") << " | " << sp.n_steady << " | "
          << num(sp.d_steady, 3) << " | " << (std::isnan(sp.correct_steady) ? "–" : num(100 * sp.correct_steady, 1) + " %")
-         << " | " << sp.n_switch << " | " << num(sp.d_switch, 3) << " |\n";
+         << " | " << num(sp.d_steady_correct, 3) << " | " << sp.n_switch << " | " << num(sp.d_switch, 3) << " |\n";
     }
   md << "\n";
 }

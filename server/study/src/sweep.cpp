@@ -77,6 +77,7 @@ SweepPoint run_point(const SweepConfig& config, double value) {
   const GazeSummary::Split& bright = g.split[0][0];
   p.bright_steady_d = bright.d_steady;
   p.bright_switch_d = bright.d_switch;
+  p.bright_steady_correct_d = bright.d_steady_correct;
   p.bright_switch_share = bright.n_steady + bright.n_switch
                               ? static_cast<double>(bright.n_switch) / (bright.n_steady + bright.n_switch)
                               : std::numeric_limits<double>::quiet_NaN();
@@ -279,13 +280,17 @@ nlohmann::json sweep_json(const SweepResult& r, double wall_s) {
               {"proposed_far_speed_px_s", std::isfinite(p.far_speed_px_s) ? json(p.far_speed_px_s) : json(nullptr)},
               {"proposed_bright_steady_d", std::isfinite(p.bright_steady_d) ? json(p.bright_steady_d) : json(nullptr)},
               {"proposed_bright_switch_d", std::isfinite(p.bright_switch_d) ? json(p.bright_switch_d) : json(nullptr)},
+              {"proposed_bright_steady_correct_d",
+               std::isfinite(p.bright_steady_correct_d) ? json(p.bright_steady_correct_d) : json(nullptr)},
               {"methods", s["methods"]},
               {"anova", s["anova"]},
               {"orderings", json::object()}};
     for (const auto& ord : paper_orderings(p)) {
       o["orderings"][ord.key] = ord.holds;
+      // The lowest offline brightness accuracy at which the ordering holds.
       if (!first.contains(ord.key)) first[ord.key] = nullptr;
-      if (ord.holds && first[ord.key].is_null()) first[ord.key] = p.value;
+      if (ord.holds && (first[ord.key].is_null() || p.brightness_accuracy < first[ord.key].get<double>()))
+        first[ord.key] = p.brightness_accuracy;
     }
     points.push_back(o);
   }
@@ -294,7 +299,7 @@ nlohmann::json sweep_json(const SweepResult& r, double wall_s) {
             {"subjects", r.config.study.subjects},
             {"seed", r.config.study.seed},
             {"points", points},
-            {"first", first}}},
+            {"lowest_brightness_accuracy", first}}},
           {"wall_s", wall_s}};
 }
 
@@ -329,28 +334,42 @@ void write_sweep_report(const std::string& dir, const SweepResult& r) {
         "ANOVA gives p < .05 and both of its pairwise tests (Holm-adjusted) give p < .05; deceleration holds "
         "above 50 % and twice chance.\n\n";
   for (const char* key : {"single_reaching_time_s", "multi_reaching_time_s", "single_last4_distance_px", "deceleration_success"}) {
-    const SweepPoint* first = nullptr;
+    std::vector<const SweepPoint*> holds;
     for (const auto& p : r.points)
       for (const auto& o : paper_orderings(p))
-        if (o.key == key && o.holds && !first) first = &p;
+        if (o.key == key && o.holds) holds.push_back(&p);
+    std::sort(holds.begin(), holds.end(),
+              [](const SweepPoint* a, const SweepPoint* b) { return a->brightness_accuracy < b->brightness_accuracy; });
     md << "- " << ordering_label(key) << ": ";
-    if (first)
-      md << "appears at " << r.config.parameter << " " << fmt(first->value, 2) << " (offline brightness accuracy "
-         << pct(first->brightness_accuracy) << ", CCA " << pct(first->cca_accuracy) << ").\n";
-    else
+    if (holds.empty()) {
       md << "does not appear with p < .05 on " << r.config.study.subjects << " subjects anywhere in the range swept ("
-         << r.config.parameter << " " << fmt(r.config.values.front(), 2) << "–" << fmt(r.config.values.back(), 2) << ").\n";
+         << r.config.parameter << " " << fmt(r.config.values.front(), 2) << "–" << fmt(r.config.values.back(), 2)
+         << ", offline brightness accuracy " << pct(std::min_element(r.points.begin(), r.points.end(), [](auto& a, auto& b) {
+              return a.brightness_accuracy < b.brightness_accuracy; })->brightness_accuracy)
+         << "–" << pct(std::max_element(r.points.begin(), r.points.end(), [](auto& a, auto& b) {
+              return a.brightness_accuracy < b.brightness_accuracy; })->brightness_accuracy) << ").\n";
+      continue;
+    }
+    md << "holds from an offline brightness accuracy of " << pct(holds.front()->brightness_accuracy) << " (at "
+       << holds.size() << " of " << r.points.size() << " points: ";
+    for (std::size_t i = 0; i < holds.size(); ++i)
+      md << (i ? ", " : "") << r.config.parameter << " " << fmt(holds[i]->value, 2) << " (brightness "
+         << pct(holds[i]->brightness_accuracy) << ", CCA " << pct(holds[i]->cca_accuracy) << ")";
+    md << ").\n";
   }
   md << "\n## Why: the proposed method's speed against v_cons\n\n"
         "DAV and DV move at v_cons = f_h(d_m), d_m being the mean d of the bright calibration windows (eq. 13). So far "
         "from the target, where the subject looks at a bright stimulus, the proposed method is faster than DAV and DV "
         "only when its online bright windows' d lies above d_m, and near the target it is slower only as far as the "
         "dim windows' d lies below it. The gap between d_m and the online bright d, decomposed by the virtual "
-        "subjects' gaze (steady windows, windows holding a switch):\n\n"
-        "| " << r.config.parameter << " | d_m | online bright d, steady gaze | with a switch (share) | proposed far speed − v_cons (px/s) |\n"
-        "|---:|---:|---:|---:|---:|\n";
+        "subjects' gaze (steady windows; those decoded as the gazed class, which is what d_m counts; windows "
+        "holding a switch):\n\n"
+        "| " << r.config.parameter << " | d_m | online bright d, steady gaze | steady, decoded right | with a switch (share) | "
+        "proposed far speed − v_cons (px/s) |\n"
+        "|---:|---:|---:|---:|---:|---:|\n";
   for (const auto& p : r.points)
     md << "| " << fmt(p.value, 2) << " | " << num(p.mean_d_m, 3) << " | " << num(p.bright_steady_d, 3) << " | "
+       << num(p.bright_steady_correct_d, 3) << " | "
        << num(p.bright_switch_d, 3) << " (" << pct(p.bright_switch_share) << ") | "
        << num(p.far_speed_px_s - p.mean_v_cons_px_s) << " |\n";
   md << "\nfigures/sweep_d_histograms shows the calibration windows' d beside the online steps' at each point.\n\n"

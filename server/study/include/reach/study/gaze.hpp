@@ -24,6 +24,9 @@ struct GazeSummary {
     int n_steady = 0, n_switch = 0;
     double d_steady = kNaN, d_switch = kNaN;
     double correct_steady = kNaN;  // share of steady windows decoded as the gazed class
+    // Mean d of the steady windows decoded as the gazed class: like calibration's d_m, which
+    // counts only correctly classified windows.
+    double d_steady_correct = kNaN;
   };
   std::array<std::array<Split, 2>, 3> split{};
   bool any = false;  // some step had a gaze

@@ -43,6 +43,7 @@ struct SweepPoint {
   // decoded steps on a bright stimulus with a steady gaze, and those whose window held a switch
   // (their share of the bright steps beside it).
   double bright_steady_d = 0, bright_switch_d = 0, bright_switch_share = 0;
+  double bright_steady_correct_d = 0;  // the steady ones decoded as the gazed class (as d_m counts)
 };
 
 struct SweepResult {
@@ -62,7 +63,9 @@ struct OrderingAtPoint {
 std::vector<OrderingAtPoint> paper_orderings(const SweepPoint& point);
 
 // {"sweep": {"parameter", "subjects", "seed", "points": [{"value", "brightness_accuracy",
-// "cca_accuracy", "methods", "anova", "orderings"}], "first": {ordering: value or null}}, "wall_s"}.
+// "cca_accuracy", "methods", "anova", "orderings", ...}], "lowest_brightness_accuracy":
+// {ordering: the lowest offline brightness accuracy of the points where it holds, or null}},
+// "wall_s"}.
 nlohmann::json sweep_json(const SweepResult& result, double wall_s);
 
 // sweep.md, and figures/sweep_metrics and figures/sweep_d_histograms as SVG and PNG, into dir.
