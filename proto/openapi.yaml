@@ -36,14 +36,25 @@ security:
   - bearer: []
 tags:
   - name: service
+    description: Liveness, events and alerts, Prometheus metrics.
   - name: tokens
+    description: Bearer tokens and their roles; the caller's own (any role), creating, listing and revoking them (admin).
   - name: subjects
+    description: The people who use the BCI; everything else belongs to one.
   - name: recordings
+    description: Uploaded EEG recordings (GDF, EDF, BDF, .mat) and their GDF export.
   - name: calibrations
+    description: Calibration runs that train a subject's decoder and velocity model.
   - name: models
+    description: Trained calibration models, versioned per subject, one of them active.
   - name: sessions
+    description: Online reaching sessions and their state transitions.
   - name: results
+    description: Trials, their steps (JSON or CSV) and the per-method summary of their metrics.
+  - name: experiments
+    description: The paper's study run on a virtual cohort in the background.
   - name: websocket
+    description: WebSocket upgrades (outside /api/v1); the messages are in proto/ws.
 
 paths:
   /health:
@@ -144,6 +155,7 @@ paths:
     post:
       operationId: createSubject
       tags: [subjects]
+      summary: Create a subject with a unique code and optional notes.
       security: [{bearer: []}]
       x-roles: [admin, operator]
       requestBody:
@@ -173,6 +185,7 @@ paths:
     get:
       operationId: listSubjects
       tags: [subjects]
+      summary: A page of the subjects, in ascending id.
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       parameters:
@@ -195,6 +208,7 @@ paths:
     get:
       operationId: getSubject
       tags: [subjects]
+      summary: One subject (code, notes, times).
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       responses:
@@ -311,6 +325,7 @@ paths:
     get:
       operationId: listRecordings
       tags: [recordings]
+      summary: A page of the subject's recordings (metadata only), in ascending id.
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       parameters:
@@ -421,6 +436,7 @@ paths:
     get:
       operationId: listCalibrations
       tags: [calibrations]
+      summary: A page of the subject's calibration runs, in ascending id.
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       parameters:
@@ -444,6 +460,7 @@ paths:
     get:
       operationId: getCalibration
       tags: [calibrations]
+      summary: One calibration run (status, progress; when done its report and model id).
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       responses:
@@ -527,6 +544,7 @@ paths:
     get:
       operationId: getModel
       tags: [models]
+      summary: One model with its full model JSON.
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       responses:
@@ -611,6 +629,7 @@ paths:
     get:
       operationId: listSessions
       tags: [sessions]
+      summary: A page of the sessions, optionally filtered by subject and state, in ascending id.
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       parameters:
@@ -637,6 +656,7 @@ paths:
     get:
       operationId: getSession
       tags: [sessions]
+      summary: One session (state, config, current trial and counts).
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       responses:
@@ -783,6 +803,7 @@ paths:
     get:
       operationId: getTrial
       tags: [results]
+      summary: One trial with its metrics and all its steps (by k).
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       responses:
@@ -859,6 +880,7 @@ paths:
     get:
       operationId: listExperiments
       tags: [experiments]
+      summary: A page of the experiments (virtual-cohort studies), in ascending id.
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       parameters:
@@ -881,6 +903,7 @@ paths:
     get:
       operationId: getExperiment
       tags: [experiments]
+      summary: One experiment (status, progress; when done the study's summary).
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       responses:
@@ -1033,7 +1056,7 @@ paths:
       parameters:
         - {$ref: '#/components/parameters/TokenQuery'}
       responses:
-        '101': {description: Switching protocols; the bridge sends eeg.hello, then frames.}
+        '101': {description: 'Switching protocols; the bridge sends eeg.hello, then frames.'}
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}

@@ -403,7 +403,7 @@ def self_test():
     for name, mutate, expect in _mutations():
         with tempfile.TemporaryDirectory() as tmp:
             d = pathlib.Path(tmp) / "proto"
-            shutil.copytree(PROTO, d)
+            shutil.copytree(PROTO, d, ignore=shutil.ignore_patterns("node_modules"))
             before = {f: f.read_bytes() for f in d.rglob("*") if f.is_file()}
             mutate(d)
             after = {f: f.read_bytes() for f in d.rglob("*") if f.is_file()}
