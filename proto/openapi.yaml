@@ -268,6 +268,27 @@ paths:
               schema: {$ref: 'schemas/error.json'}
         '429': {$ref: '#/components/responses/RateLimited'}
 
+  /devices:
+    get:
+      operationId: listDevices
+      tags: [recordings]
+      summary: The amplifier plugins of libeegdev present, and which sessions and calibrations may open.
+      description: |
+        A source {"kind": "device"} may open only the plugins the server's allowed_devices lists
+        (--allowed-devices, REACH_ALLOWED_DEVICES): a device string can name files (the datafile
+        plugin replays GDF, BDF and EDF in real time).
+      security: [{bearer: []}]
+      x-roles: [admin, operator]
+      responses:
+        '200':
+          description: The plugins.
+          content:
+            application/json:
+              schema: {$ref: 'schemas/devices.json'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '429': {$ref: '#/components/responses/RateLimited'}
+
   /subjects/{subject_id}/recordings:
     parameters:
       - {$ref: '#/components/parameters/SubjectId'}
@@ -362,6 +383,27 @@ paths:
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
         '429': {$ref: '#/components/responses/RateLimited'}
+    delete:
+      operationId: deleteRecording
+      tags: [recordings]
+      summary: Delete a recording and its files (retention is the operator's).
+      description: |
+        The calibrations and sessions that recorded it keep a null recording_id. A recording a
+        live session or a running calibration writes or reads is refused: 409 `recording.in_use`.
+      security: [{bearer: []}]
+      x-roles: [admin]
+      responses:
+        '204':
+          description: Deleted.
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: '`recording.in_use`: a live session or a running calibration uses it.'
+          content:
+            application/json:
+              schema: {$ref: 'schemas/error.json'}
+        '429': {$ref: '#/components/responses/RateLimited'}
 
   /recordings/{recording_id}/data:
     parameters:
@@ -369,20 +411,22 @@ paths:
     get:
       operationId: exportRecording
       tags: [recordings]
-      summary: The recording's samples and markers as a GDF file (MNE, EEGLAB and libbiosig read it).
+      summary: The recording's samples and markers as GDF 2, EDF+ or BDF+ (MNE, EEGLAB and libbiosig read them).
       description: |
-        GDF 2 with float32 samples in µV (exact for the server's own recordings), the channel
-        labels, the sampling rate, and every event with its code, sample and duration (the
-        server's markers: cue 8192 + s, flicker 8448 + s, the virtual subject's gaze onsets).
-        The patient field holds the subject code only. An uploaded GDF is returned as it came;
-        a .mat recording (epochs) cannot be exported: 422.
+        GDF 2.20 with float32 samples in µV (exact for the server's own recordings) and every
+        event with its code, sample and duration; EDF+ (16-bit) or BDF+ (24-bit) with each
+        channel's physical range from its data and every event as an annotation whose text is
+        its label (proto/markers.md: cue, flicker onset, rest, session, trial, decision, alert,
+        gaze). Channel labels and the sampling rate as recorded; the patient field holds the
+        subject code only. An upload asked for in its own format is returned as it came; a
+        .mat recording (epochs) cannot be exported: 422.
       security: [{bearer: []}]
       x-roles: [admin, operator, supervisor]
       parameters:
         - name: format
           in: query
           required: false
-          schema: {enum: [gdf], default: gdf}
+          schema: {enum: [gdf, edf, bdf], default: gdf}
       responses:
         '200':
           description: The file (Content-Disposition names it).
@@ -432,6 +476,11 @@ paths:
         '413': {$ref: '#/components/responses/TooLarge'}
         '415': {$ref: '#/components/responses/UnsupportedMediaType'}
         '422': {$ref: '#/components/responses/Unprocessable'}
+        '507':
+          description: '`recordings.full`, `recordings.unwritable`: its EEG could not be kept, so it does not start.'
+          content:
+            application/json:
+              schema: {$ref: 'schemas/error.json'}
         '429': {$ref: '#/components/responses/RateLimited'}
     get:
       operationId: listCalibrations
@@ -625,6 +674,11 @@ paths:
         '413': {$ref: '#/components/responses/TooLarge'}
         '415': {$ref: '#/components/responses/UnsupportedMediaType'}
         '422': {$ref: '#/components/responses/Unprocessable'}
+        '507':
+          description: '`recordings.full`, `recordings.unwritable`: its EEG could not be kept, so it does not start.'
+          content:
+            application/json:
+              schema: {$ref: 'schemas/error.json'}
         '429': {$ref: '#/components/responses/RateLimited'}
     get:
       operationId: listSessions

@@ -8,7 +8,7 @@ reach_test(test_service_units
 # Headless: a real `reach serve` on loopback, driven by Python (requests, websocket-client),
 # every response checked against proto/ (scripts/proto_check.py).
 foreach(t e2e_study auth_and_bad_input crash_safety websocket eeg_stream experiment kill_loop abuse store_failure fail_safe
-          offline_to_service)
+          offline_to_service recordings_kept devices upload_memory)
   add_test(NAME service.${t}
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/service/test_${t}.py $<TARGET_FILE:reach>)
   set_tests_properties(service.${t} PROPERTIES LABELS "integration" TIMEOUT 600)

@@ -17,10 +17,11 @@ reach_test(test_study_cohort
   LABELS integration slow)
 # The protocol as the paper ran it: DV/DAV on the bright stimuli, the paper-like gaze, the
 # steps' gaze (slow: the whole protocol for 4 subjects).
-reach_test(test_study_fidelity
-  SOURCES integration/test_study_protocol_fidelity.cpp
-  LIBS reach_study
-  LABELS integration slow)
+# One CTest for the three cases, so the 4-subject study runs once (~15 s), not once per case.
+add_executable(test_study_fidelity integration/test_study_protocol_fidelity.cpp)
+target_link_libraries(test_study_fidelity PRIVATE reach_study GTest::gtest GTest::gtest_main)
+add_test(NAME StudyFidelity.all COMMAND test_study_fidelity)
+set_tests_properties(StudyFidelity.all PROPERTIES LABELS "integration;slow" TIMEOUT 600)
 # `reach experiment` (needs add_experiment_command registered in server/app).
 add_test(NAME cli.experiment_json_and_report
   COMMAND ${CMAKE_COMMAND} -DREACH=$<TARGET_FILE:reach> -DWORK=${CMAKE_CURRENT_BINARY_DIR}

@@ -130,7 +130,7 @@ Model read_model(const Statement& s) {
 }
 
 const char* const kSessionCols =
-    "id, subject_id, model_id, state, config, error, created_utc, started_utc, ended_utc";
+    "id, subject_id, model_id, state, config, error, created_utc, started_utc, ended_utc, recording_id";
 Session read_session(const Statement& s) {
   Session x;
   x.id = s.i64(0);
@@ -142,6 +142,7 @@ Session read_session(const Statement& s) {
   x.created_utc = s.text(6);
   x.started_utc = s.opt_text(7);
   x.ended_utc = s.opt_text(8);
+  x.recording_id = s.opt_i64(9);
   return x;
 }
 
@@ -591,7 +592,7 @@ bool Store::revoke_token(std::int64_t id) {
 
 // --- recordings -------------------------------------------------------------------------------
 Recording Store::insert_recording(const Recording& r) {
-  require_one_of("origin", r.origin, {"calibration", "upload"});
+  require_one_of("origin", r.origin, {"calibration", "upload", "session"});
   std::lock_guard lk(impl_->mu);
   Impl::Tx tx(*impl_, "insert_recording");
   auto u = impl_->q(cat({"INSERT INTO recordings (subject_id, origin, format, path, bytes, sha256_hex, srate_hz,"
@@ -606,6 +607,51 @@ Recording Store::insert_recording(const Recording& r) {
   u->run();
   tx.commit();
   return out;
+}
+
+void Store::finish_recording(const Recording& r) {
+  std::lock_guard lk(impl_->mu);
+  Impl::Tx tx(*impl_, "finish_recording");
+  impl_->q("UPDATE recordings SET bytes = ?2, sha256_hex = ?3, n_samples = ?4, meta = ?5 WHERE id = ?1", "finish_recording")
+      ->bind(1, r.id).bind(2, r.bytes).bind(3, r.sha256_hex).bind(4, r.n_samples)
+      .bind(5, r.meta.is_null() ? nlohmann::json::object() : r.meta).run();
+  tx.commit();
+}
+
+bool Store::delete_recording(std::int64_t id) {
+  std::lock_guard lk(impl_->mu);
+  Impl::Tx tx(*impl_, "delete_recording");
+  auto u = impl_->q("DELETE FROM recordings WHERE id = ?1", "delete_recording");
+  u->bind(1, id).run();
+  const bool deleted = sqlite3_changes(impl_->conn.get()) > 0;
+  tx.commit();
+  return deleted;
+}
+
+std::int64_t Store::recordings_bytes() {
+  std::lock_guard lk(impl_->mu);
+  auto u = impl_->q("SELECT COALESCE(SUM(bytes), 0) FROM recordings", "recordings_bytes");
+  u->step();
+  const std::int64_t n = u->i64(0);
+  u->run();
+  return n;
+}
+
+std::vector<Recording> Store::unfinished_recordings() {
+  std::lock_guard lk(impl_->mu);
+  auto u = impl_->q(cat({"SELECT ", kRecordingCols, " FROM recordings WHERE json_extract(meta, '$.status') = 'recording' ORDER BY id"}),
+                    "unfinished_recordings");
+  std::vector<Recording> out;
+  while (u->step()) out.push_back(read_recording(*u));
+  return out;
+}
+
+void Store::set_session_recording(std::int64_t session_id, std::int64_t recording_id) {
+  std::lock_guard lk(impl_->mu);
+  Impl::Tx tx(*impl_, "set_session_recording");
+  impl_->q("UPDATE sessions SET recording_id = ?2 WHERE id = ?1", "set_session_recording")
+      ->bind(1, session_id).bind(2, recording_id).run();
+  tx.commit();
 }
 
 std::optional<Recording> Store::recording(std::int64_t id) {

@@ -18,5 +18,6 @@ Runner add_speed_command(CLI::App& app);
 Runner add_arm_command(CLI::App& app);
 Runner add_serve_command(CLI::App& app);
 Runner add_experiment_command(CLI::App& app);
+Runner add_export_command(CLI::App& app);
 
 }  // namespace reach::app

@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   commands["arm"] = reach::app::add_arm_command(app);
   commands["serve"] = reach::app::add_serve_command(app);
   commands["experiment"] = reach::app::add_experiment_command(app);
+  commands["export"] = reach::app::add_export_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

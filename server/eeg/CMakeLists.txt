@@ -9,6 +9,8 @@ add_library(reach_eeg
   src/file_replay.cpp
   src/eeg_stream.cpp
   src/network_input.cpp
+  src/montage_source.cpp
+  src/raw_recording.cpp
 )
 target_include_directories(reach_eeg PUBLIC include)
 target_link_libraries(reach_eeg PUBLIC reach_core PRIVATE PkgConfig::MATIO PkgConfig::BIOSIG nlohmann_json::nlohmann_json)
@@ -22,6 +24,9 @@ if(EEGDEV_LIBRARY AND EEGDEV_INCLUDE_DIR)
   target_include_directories(reach_eeg PRIVATE ${EEGDEV_INCLUDE_DIR})
   target_link_libraries(reach_eeg PRIVATE ${EEGDEV_LIBRARY})
   target_compile_definitions(reach_eeg PUBLIC REACH_HAVE_EEGDEV=1)
+  # Where its plugins are (one .so per device family): GET /devices lists them.
+  get_filename_component(EEGDEV_LIBRARY_DIR ${EEGDEV_LIBRARY} DIRECTORY)
+  target_compile_definitions(reach_eeg PUBLIC REACH_EEGDEV_PLUGIN_DIR="${EEGDEV_LIBRARY_DIR}/eegdev")
   message(STATUS "libeegdev: ${EEGDEV_LIBRARY} (EegdevSource built)")
 else()
   message(STATUS "libeegdev not found: EegdevSource not built")

@@ -14,6 +14,8 @@ add_library(reach_service
   src/scheduling.cpp
   src/stream_input.cpp
   src/experiments.cpp
+  src/devices.cpp
+  src/recordings.cpp
 )
 target_include_directories(reach_service PUBLIC include)
 target_compile_definitions(reach_service PRIVATE

@@ -32,9 +32,14 @@ test("calibration mode: cue square, then flicker, with progress", { timeout: 600
   await page.waitForFunction(() => window.__reachStimulus?.cue !== null && window.__reachStimulus?.cue !== undefined, null, { timeout: 20000, polling: 50 });
   const cue = await page.evaluate(() => window.__reachStimulus.cue);
   assert.ok(cue >= 0 && cue <= 7, `cued stimulus ${cue}`);
-  // During the cue nothing flickers.
-  const cueFrames = await page.evaluate(() => window.__reachFrameLog.flicker.slice(-5));
-  assert.deepEqual(cueFrames, [false, false, false, false, false]);
+  // During the cue (2 s) nothing flickers: the frames drawn from the moment the cue was seen
+  // (frames logged before it may predate the cue message on a loaded machine).
+  const from = await page.evaluate(() => window.__reachFrameLog.flicker.length);
+  await sleep(300);
+  const cueFrames = await page.evaluate((i) => ({ flicker: window.__reachFrameLog.flicker.slice(i), cue: window.__reachStimulus.cue }), from);
+  assert.equal(cueFrames.cue, cue, "still the cue");
+  assert.ok(cueFrames.flicker.length >= 5, `${cueFrames.flicker.length} frames in 300 ms`);
+  assert.ok(cueFrames.flicker.every((f) => f === false), `a stimulus flickered during the cue: ${cueFrames.flicker}`);
   await shot(page, "stimulus-calibration-cue");
   await page.waitForFunction(() => window.__reachStimulus.phase === "flicker", null, { timeout: 10000, polling: 50 });
   await sleep(1000);

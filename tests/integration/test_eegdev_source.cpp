@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "reach/core/errors.hpp"
+#include "reach/eeg/biosig_writer.hpp"
 #include "reach/eeg/eegdev_source.hpp"
 #include "test_data.hpp"
 
@@ -51,6 +53,43 @@ TEST(EegdevSource, DatafilePlugin_DeliversTheSamplesOfTheGdfFile) {
   EXPECT_EQ(got, n);
   std::printf("eegdev datafile vs .f32: worst difference %.2f float32 steps\n", worst_ulps);
   EXPECT_LE(worst_ulps, 4.0);
+}
+
+TEST(EegdevSource, DatafilePlugin_ReadsTheGdfThisSystemWrites) {
+  // A recording as the server exports it (float32 GDF 2.20, biosig_writer), replayed by eegdev.
+  Recording r;
+  r.srate_hz = 512.0;
+  r.channel_names = {"Pz", "POz", "Oz"};
+  // float32 values, as the sources deliver. Stored through a float matrix: GCC 12.2's SLP
+  // vectorizer drops the float rounding of `double_elem = static_cast<float>(expr)` in this
+  // loop at -O2/-O3 (measured: r.data(0, 1) kept 0.0999983333416666, not 0.0999983325600624).
+  Eigen::MatrixXf f(3, 1024);
+  for (Eigen::Index s = 0; s < f.cols(); ++s)
+    for (Eigen::Index c = 0; c < 3; ++c) f(c, s) = static_cast<float>(10.0 * std::sin(0.01 * s * (c + 1)));
+  r.data = f.cast<double>();
+  const auto path = std::filesystem::temp_directory_path() / "reach_eegdev_export.gdf";
+  write_gdf(r, path);
+  SteadyClock clock;
+  auto src = EegdevSource::open_file(path, clock);
+  EXPECT_EQ(src->info().srate_hz, 512.0);
+  EXPECT_EQ(src->info().channel_names, r.channel_names);
+  std::int64_t got = 0;
+  double worst = 0;
+  const double deadline = clock.now_s() + 10.0;
+  while (got < 512 && clock.now_s() < deadline && !src->finished()) {
+    auto c = src->read(512 - got);
+    if (!c) {
+      clock.sleep_until(clock.now_s() + 0.01);
+      continue;
+    }
+    for (Eigen::Index s = 0; s < c->data.cols(); ++s)
+      for (Eigen::Index ch = 0; ch < 3; ++ch)
+        worst = std::max(worst, std::abs(static_cast<double>(c->data(ch, s)) - r.data(ch, got + s)));
+    got += c->n_samples();
+  }
+  std::filesystem::remove(path);
+  EXPECT_EQ(got, 512);
+  EXPECT_EQ(worst, 0.0);  // float32 in, float32 out
 }
 
 TEST(EegdevSource, UnknownDevice_IsAnErrorNamingIt) {

@@ -181,6 +181,51 @@ TEST_F(StoreTest, Open_NewerSchemaThanProgram_IsRefusedNamingBothVersions) {
   }
 }
 
+TEST_F(StoreTest, Migration4_KeepsEveryRecordingAndTheCalibrationsLinksToThem) {
+  // A store at schema version 3 (before session recordings), with a calibration's recording.
+  TempDir mig;
+  for (const auto& m : fs::directory_iterator(fs::path(REACH_SOURCE_DIR) / "db/migrations"))
+    if (m.path().filename().string() < "0004") fs::copy_file(m.path(), mig.path / m.path().filename());
+  const fs::path f = dir.path / "v3.db";
+  std::int64_t cal_id = 0, rec_id = 0;
+  {
+    StoreOptions o;
+    o.migrations_dir = mig.path;
+    auto old = Store::open(f, o);
+    ASSERT_EQ(old->schema_version(), 3);
+    const auto subj = old->insert_subject("V3", "");
+    Recording r;
+    r.subject_id = subj.id;
+    r.origin = "calibration";
+    r.format = "reach-f32";
+    r.path = "recordings/calibration-1.json";
+    r.bytes = 1234;
+    r.sha256_hex = std::string(64, 'a');
+    r.srate_hz = 512;
+    r.n_channels = 9;
+    r.n_samples = 100;
+    rec_id = old->insert_recording(r).id;
+    cal_id = old->insert_calibration(subj.id, json::object()).id;
+    old->finish_calibration(cal_id, "done", json::object(), std::nullopt, rec_id, nullptr);
+  }
+  auto now = Store::open(f);
+  EXPECT_EQ(now->schema_version(), Store::newest_migration());
+  ASSERT_TRUE(now->recording(rec_id));
+  EXPECT_EQ(now->recording(rec_id)->bytes, 1234);
+  EXPECT_EQ(now->calibration(cal_id)->recording_id, rec_id);
+  // Sessions now link their own recordings.
+  const auto sess = now->insert_session(now->calibration(cal_id)->subject_id, std::nullopt, json::object());
+  Recording sr = *now->recording(rec_id);
+  sr.origin = "session";
+  const auto srec = now->insert_recording(sr);
+  now->set_session_recording(sess.id, srec.id);
+  EXPECT_EQ(now->session(sess.id)->recording_id, srec.id);
+  EXPECT_TRUE(now->delete_recording(srec.id));
+  EXPECT_FALSE(now->delete_recording(srec.id));
+  EXPECT_EQ(now->session(sess.id)->recording_id, std::nullopt);  // the link is cleared, the session kept
+  EXPECT_EQ(now->recordings_bytes(), 1234);
+}
+
 TEST_F(StoreTest, Open_FailingMigration_RollsBackOnlyThatMigration) {
   TempDir mig;
   // The real migrations, then two of the test's own.

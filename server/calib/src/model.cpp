@@ -1,5 +1,7 @@
 #include "reach/calib/model.hpp"
 
+#include "reach/eeg/json_integer.hpp"
+
 #include <fstream>
 #include <utility>
 #include <sstream>
@@ -23,15 +25,8 @@ double CalibrationModel::posterior_difference(const core::Decision& decision) co
 
 namespace {
 
-// A JSON integer that fits T. get<int>() of a float outside int's range is undefined behaviour,
-// and of 2.7 silently 2 (found by fuzz_model_json); stored files only ever hold integers here.
 template <class T> T integer(const json& v, const char* name) {
-  if (v.is_number_unsigned()) {
-    if (const auto u = v.get<std::uint64_t>(); std::in_range<T>(u)) return static_cast<T>(u);
-  } else if (v.is_number_integer()) {
-    if (const auto s = v.get<std::int64_t>(); std::in_range<T>(s)) return static_cast<T>(s);
-  }
-  throw DataError("model_format", std::string("calibration model: ") + name + " must be an integer in range, got " + v.dump());
+  return eeg::json_integer<T>(v, name, "calibration model", "model_format");
 }
 
 json gmm_to_json(const core::GaussianMixture& g) {

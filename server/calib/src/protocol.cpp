@@ -9,6 +9,8 @@
 
 #include "reach/core/errors.hpp"
 #include "reach/core/gmm.hpp"
+#include "reach/eeg/json_integer.hpp"
+#include "reach/eeg/raw_recording.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -16,15 +18,8 @@ namespace reach::calib {
 
 namespace {
 
-// A JSON integer that fits T. get<int>() of a float outside int's range is undefined behaviour,
-// and of 2.7 silently 2 (found by fuzz_recording); stored files only ever hold integers here.
 template <class T> T integer(const nlohmann::json& v, const char* name) {
-  if (v.is_number_unsigned()) {
-    if (const auto u = v.get<std::uint64_t>(); std::in_range<T>(u)) return static_cast<T>(u);
-  } else if (v.is_number_integer()) {
-    if (const auto s = v.get<std::int64_t>(); std::in_range<T>(s)) return static_cast<T>(s);
-  }
-  throw DataError("parse", std::string("calibration recording: ") + name + " must be an integer in range, got " + v.dump());
+  return eeg::json_integer<T>(v, name, "calibration recording");
 }
 
 void check(const ProtocolParams& p) {
@@ -37,6 +32,19 @@ void check(const ProtocolParams& p) {
   require_within("latency_s", p.latency_s, 0.0, 1.0);
 }
 }  // namespace
+
+std::optional<eeg::Event> protocol_marker(const ProgressEvent& e, const ProtocolParams& params, double srate_hz) {
+  const auto at = std::lround(e.t_s * srate_hz);
+  switch (e.phase) {
+    case Phase::cue:
+      return eeg::Event{at, kCueEventBase + e.stimulus, std::lround(params.cue_s * srate_hz), "cue:" + std::to_string(e.stimulus)};
+    case Phase::flicker:
+      return eeg::Event{at, kFlickerEventBase + e.stimulus, std::lround(params.flicker_s * srate_hz),
+                        "flicker:" + std::to_string(e.stimulus)};
+    case Phase::rest: return eeg::Event{at, kRestEvent, std::lround(params.rest_s * srate_hz), "rest"};
+    default: return std::nullopt;
+  }
+}
 
 const char* to_string(Phase phase) {
   switch (phase) {
@@ -160,11 +168,13 @@ CalibrationRecording record_calibration(eeg::Source& source, eeg::Clock& clock, 
   }
   if (!data.allFinite())
     throw DataError("non_finite", "calibration: source '" + info.name + "' sent NaN or infinite samples");
-  for (const auto& t : rec.trials) {
-    events.push_back({std::lround(t.cue_s * fs), kCueEventBase + t.stimulus, std::lround(params.cue_s * fs),
-                      "cue:" + std::to_string(t.stimulus)});
-    events.push_back({std::lround(t.flicker_s * fs), kFlickerEventBase + t.stimulus, std::lround(params.flicker_s * fs),
-                      "flicker:" + std::to_string(t.stimulus)});
+  // The protocol's markers, the same the progress events give (protocol_marker).
+  for (const auto& m : marks) {
+    ProgressEvent e;
+    e.phase = m.phase;
+    e.t_s = m.t;
+    if (m.trial >= 0) e.stimulus = rec.trials[static_cast<std::size_t>(m.trial)].stimulus;
+    if (auto ev = protocol_marker(e, params, fs)) events.push_back(*ev);
   }
   rec.recording.srate_hz = fs;
   rec.recording.channel_names = info.channel_names;
@@ -182,32 +192,12 @@ CalibrationRecording record_calibration(eeg::Source& source, eeg::Clock& clock, 
   return rec;
 }
 
-namespace {
-std::filesystem::path with_ext(std::filesystem::path p, const char* ext) {
-  if (p.extension() == ".json" || p.extension() == ".f32") p.replace_extension();
-  p += ext;
-  return p;
-}
-}  // namespace
-
 void save_recording(const CalibrationRecording& rec, const std::filesystem::path& path) {
-  static_assert(std::endian::native == std::endian::little, "the .f32 layout is little-endian");
-  const auto f32 = with_ext(path, ".f32"), meta = with_ext(path, ".json");
-  const Eigen::MatrixXf samples = rec.recording.data.cast<float>();  // column-major = sample-major
-  {
-    std::ofstream out(f32, std::ios::binary);
-    out.write(reinterpret_cast<const char*>(samples.data()), static_cast<std::streamsize>(samples.size() * sizeof(float)));
-    if (!out) throw DataError("write_failed", "cannot write the calibration samples to " + f32.string());
-  }
+  eeg::save_raw(rec.recording, path, protocol_json(rec));
+}
+
+nlohmann::json protocol_json(const CalibrationRecording& rec) {
   nlohmann::json j;
-  j["format_version"] = 1;
-  j["samples_file"] = f32.filename().string();
-  j["srate_hz"] = rec.recording.srate_hz;
-  j["channel_names"] = rec.recording.channel_names;
-  j["n_samples"] = rec.recording.n_samples();
-  j["events"] = nlohmann::json::array();
-  for (const auto& e : rec.recording.events)
-    j["events"].push_back({{"sample", e.sample}, {"code", e.code}, {"duration_samples", e.duration_samples}, {"label", e.label}});
   const ProtocolParams& p = rec.params;
   j["protocol"] = {{"n_blocks", p.n_blocks}, {"n_stimuli", p.n_stimuli}, {"cue_s", p.cue_s}, {"flicker_s", p.flicker_s},
                    {"rest_s", p.rest_s}, {"lead_in_s", p.lead_in_s}, {"latency_s", p.latency_s}, {"seed", p.seed}};
@@ -215,23 +205,16 @@ void save_recording(const CalibrationRecording& rec, const std::filesystem::path
   for (const auto& t : rec.trials)
     j["trials"].push_back({{"block", t.block}, {"trial", t.trial}, {"stimulus", t.stimulus}, {"cue_s", t.cue_s},
                            {"flicker_s", t.flicker_s}, {"end_s", t.end_s}});
-  std::ofstream out(meta);
-  out << j.dump(1) << "\n";
-  if (!out) throw DataError("write_failed", "cannot write the calibration description to " + meta.string());
+  return j;
 }
 
 CalibrationRecording load_recording(const std::filesystem::path& path) {
-  const auto meta = with_ext(path, ".json");
-  std::ifstream in(meta);
-  if (!in) throw DataError("not_found", "calibration recording " + meta.string() + " not found");
   CalibrationRecording rec;
+  nlohmann::json j;
+  rec.recording = eeg::load_raw(path, &j);
+  const std::string meta = eeg::with_extension(path, ".json").string();
   try {
-    const nlohmann::json j = nlohmann::json::parse(in);
-    if (integer<int>(j.at("format_version"), "format_version") != 1)
-      throw DataError("model_format", meta.string() + ": format_version " + j.at("format_version").dump() + ", expected 1");
-    rec.recording.srate_hz = j.at("srate_hz").get<double>();
-    rec.recording.channel_names = j.at("channel_names").get<std::vector<std::string>>();
-    const auto n = integer<std::int64_t>(j.at("n_samples"), "n_samples");
+    if (!j.contains("protocol")) throw DataError("parse", meta + ": not a calibration recording (no protocol)");
     const auto& pj = j.at("protocol");
     rec.params = {integer<int>(pj.at("n_blocks"), "n_blocks"), integer<int>(pj.at("n_stimuli"), "n_stimuli"), pj.at("cue_s").get<double>(),
                   pj.at("flicker_s").get<double>(), pj.at("rest_s").get<double>(), pj.at("lead_in_s").get<double>(),
@@ -239,29 +222,9 @@ CalibrationRecording load_recording(const std::filesystem::path& path) {
     for (const auto& t : j.at("trials"))
       rec.trials.push_back({integer<int>(t.at("block"), "block"), integer<int>(t.at("trial"), "trial"), integer<int>(t.at("stimulus"), "stimulus"),
                             t.at("cue_s").get<double>(), t.at("flicker_s").get<double>(), t.at("end_s").get<double>()});
-    for (const auto& e : j.at("events"))
-      rec.recording.events.push_back({integer<std::int64_t>(e.at("sample"), "sample"), integer<int>(e.at("code"), "code"),
-                                      integer<std::int64_t>(e.at("duration_samples"), "duration_samples"), e.at("label").get<std::string>()});
-    const auto f32 = meta.parent_path() / j.at("samples_file").get<std::string>();
-    const auto nc = static_cast<Eigen::Index>(rec.recording.channel_names.size());
-    if (nc < 1 || n < 1) throw DataError("bad_shape", meta.string() + ": no channels or no samples");
-    std::ifstream bin(f32, std::ios::binary | std::ios::ate);
-    if (!bin) throw DataError("not_found", "calibration samples " + f32.string() + " not found");
-    const auto bytes = static_cast<std::int64_t>(bin.tellg());
-    // Compared by division: n × nc × 4 overflows int64 for a hostile n (found by fuzz_recording).
-    if (bytes % (nc * 4) != 0 || bytes / (nc * 4) != n)
-      throw DataError("truncated", f32.string() + ": expected 4 bytes x " + std::to_string(n) + " samples x " + std::to_string(nc) +
-                                       " channels, found " +
-                                       std::to_string(bytes));
-    Eigen::MatrixXf samples(nc, n);
-    bin.seekg(0);
-    bin.read(reinterpret_cast<char*>(samples.data()), bytes);
-    rec.recording.data = samples.cast<double>();
-    rec.recording.source = f32;
   } catch (const nlohmann::json::exception& e) {
-    throw DataError("parse", meta.string() + ": " + e.what());
+    throw DataError("parse", meta + ": " + e.what());
   }
-  if (!rec.recording.data.allFinite()) throw DataError("non_finite", rec.recording.source.string() + ": NaN or infinite samples");
   return rec;
 }
 

@@ -390,7 +390,7 @@ void precheck_header(const fs::path& path, std::uintmax_t file_size) {
     }
   }
 
-  if (gdf2) {
+  if (gdf2 && head_len > 256 * (ns + 1)) {  // a GDF 2 without header 3 has nothing more to check
     // Header 3: tag (1 byte, 0 ends the list), value length (3 bytes), value.
     std::uint64_t pos = 256 * (ns + 1);
     while (true) {
@@ -526,7 +526,21 @@ std::string openvibe_stimulation_name(int code) {
 
 Recording read_biosig(const fs::path& path) { return read_biosig(path, BiosigOptions{}); }
 
-Recording read_biosig(const fs::path& path, const BiosigOptions& options) {
+namespace {
+// Both readers: header_out set reads the header alone (every check but the samples' own).
+Recording read_checked(const fs::path& path, const BiosigOptions& options, BiosigHeader* header_out);
+}  // namespace
+
+Recording read_biosig(const fs::path& path, const BiosigOptions& options) { return read_checked(path, options, nullptr); }
+
+BiosigHeader read_biosig_header(const fs::path& path) {
+  BiosigHeader h;
+  read_checked(path, BiosigOptions{}, &h);
+  return h;
+}
+
+namespace {
+Recording read_checked(const fs::path& path, const BiosigOptions& options, BiosigHeader* header_out) {
   std::error_code ec;
   const auto st = fs::status(path, ec);
   if (ec || !fs::exists(st)) throw DataError("not_found", path.string() + ": file not found");
@@ -618,6 +632,15 @@ Recording read_biosig(const fs::path& path, const BiosigOptions& options) {
                                      std::to_string(kMaxBiosigSampleBytes) +
                                      " bytes (4 GiB, kMaxBiosigSampleBytes) of samples");
 
+  if (header_out) {
+    header_out->srate_hz = hdr->SampleRate;
+    header_out->channel_names = names;
+    header_out->n_samples = static_cast<std::int64_t>(n_samples);
+    header_out->n_events = static_cast<std::int64_t>(hdr->EVENT.N);
+    header_out->format = fmt;
+    return {};
+  }
+
   // --- read: calibrated to physical units, one column per channel ---
   biosig_reset_flag(hdr, BIOSIG_FLAG_UCAL);
   biosig_reset_flag(hdr, BIOSIG_FLAG_ROW_BASED_CHANNELS);
@@ -681,5 +704,6 @@ Recording read_biosig(const fs::path& path, const BiosigOptions& options) {
   sort_events(rec);
   return rec;  // h's destructor closes the file and frees the header and the data block
 }
+}  // namespace
 
 }  // namespace reach::eeg

@@ -1,5 +1,10 @@
 #include "reach/service/auth.hpp"
 
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <vector>
+
 #include <openssl/crypto.h>
 #include <openssl/evp.h>
 #include <openssl/rand.h>
@@ -58,6 +63,23 @@ std::string sha256_hex(const std::string& data) {
   unsigned int len = 0;
   if (EVP_Digest(data.data(), data.size(), digest, &len, EVP_sha256(), nullptr) != 1)
     throw Error("auth.hash_failed", "SHA-256 failed");
+  return hex(std::string(reinterpret_cast<const char*>(digest), len));
+}
+
+std::string file_sha256_hex(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error("data.not_found", "cannot read " + path.string() + " to hash it");
+  std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx(EVP_MD_CTX_new(), EVP_MD_CTX_free);
+  if (!ctx || EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) != 1) throw Error("auth.hash_failed", "SHA-256 failed");
+  std::vector<char> block(1 << 16);
+  while (in) {
+    in.read(block.data(), static_cast<std::streamsize>(block.size()));
+    if (in.gcount() > 0 && EVP_DigestUpdate(ctx.get(), block.data(), static_cast<std::size_t>(in.gcount())) != 1)
+      throw Error("auth.hash_failed", "SHA-256 failed");
+  }
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int len = 0;
+  if (EVP_DigestFinal_ex(ctx.get(), digest, &len) != 1) throw Error("auth.hash_failed", "SHA-256 failed");
   return hex(std::string(reinterpret_cast<const char*>(digest), len));
 }
 

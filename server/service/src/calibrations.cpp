@@ -6,10 +6,13 @@
 #include "reach/calib/markers.hpp"
 #include "reach/calib/protocol.hpp"
 #include "reach/eeg/biosig_reader.hpp"
+#include "reach/eeg/raw_recording.hpp"
 #include "reach/calib/train.hpp"
 #include "reach/eeg/virtual_subject.hpp"
 #include "reach/service/api_util.hpp"
 #include "reach/service/auth.hpp"
+#include "reach/service/devices.hpp"
+#include "reach/service/recordings.hpp"
 #include "reach/service/scheduling.hpp"
 #include "reach/service/stream_input.hpp"
 #include "reach/service/views.hpp"
@@ -27,8 +30,9 @@ struct CalibrationManager::Job {
   double window_s = 1.0;
   std::string epoch_filter = "causal";  // how training epochs are filtered (core::EpochFilter)
   bool fast = false;
-  std::unique_ptr<eeg::Source> stream;  // kind stream: the leased live input
+  std::unique_ptr<eeg::Source> stream;  // kind stream: the leased live input; kind device: the amplifier
   std::optional<calib::CalibrationRecording> prepared;  // a recording read with the request's markers
+  std::shared_ptr<eeg::Clock> clock;    // kind device: the real-time clock its samples are read on
   std::atomic<bool> cancel{false};
   std::atomic<bool> done{false};
   std::mutex mutex;
@@ -114,8 +118,13 @@ calib::CalibrationRecording prepare_recording(ServiceContext& ctx, const db::Rec
                    "events");
   try {
     if (rec.format == "reach-f32") {
-      calib::CalibrationRecording own = calib::load_recording(path);
-      return markers ? calib::recording_from_markers(std::move(own.recording), *markers) : own;
+      if (markers) return calib::recording_from_markers(eeg::load_raw(path), *markers);
+      if (rec.origin != "calibration")
+        throw ApiError(422, "data.markers",
+                       "recording " + std::to_string(rec.id) + " was kept from a " + rec.origin +
+                           ", not a calibration: give \"events\" to say which markers are the protocol's",
+                       "events");
+      return calib::load_recording(path);
     }
     return calib::recording_from_markers(eeg::read_biosig(path), *markers);
   } catch (const calib::MarkerError& e) {
@@ -123,12 +132,6 @@ calib::CalibrationRecording prepare_recording(ServiceContext& ctx, const db::Rec
   } catch (const DataError& e) {
     throw ApiError(422, e.code(), e.what(), "source.recording_id");
   }
-}
-
-std::string file_sha256(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return sha256_hex(data);
 }
 
 }  // namespace
@@ -150,6 +153,28 @@ bool CalibrationManager::subject_running(std::int64_t subject_id) {
   return false;
 }
 
+bool CalibrationManager::uses_recording(std::int64_t recording_id) {
+  std::vector<std::int64_t> ids;
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& [id, j] : jobs_)
+      if (!j->done) {
+        if (j->recording_id == recording_id) return true;
+        ids.push_back(id);
+      }
+  }
+  for (const auto id : ids) {
+    const auto c = ctx_.store->calibration(id);
+    if (c && c->recording_id == recording_id) return true;
+  }
+  // Its own recording's row exists before the calibration links it: by the name it was given.
+  const auto r = ctx_.store->recording(recording_id);
+  if (r && r->origin == "calibration" && r->meta.contains("calibration_id"))
+    for (const auto id : ids)
+      if (r->meta["calibration_id"] == id) return true;
+  return false;
+}
+
 json CalibrationManager::create(std::int64_t subject_id, const json& body) {
   if (!ctx_.store->subject(subject_id)) throw not_found("subject", subject_id);
   BodyReader b(body);
@@ -159,8 +184,10 @@ json CalibrationManager::create(std::int64_t subject_id, const json& body) {
   const std::string pace = b.choice("pace", {"realtime", "fast"}, "realtime");
   BodyReader sb(src, "source.");
   auto job = std::make_shared<Job>();
-  job->source_kind = sb.choice("kind", {"virtual", "stream", "recording"});
+  job->source_kind = sb.choice("kind", {"virtual", "stream", "recording", "device"});
   if (job->source_kind == "virtual") job->subject_seed = static_cast<std::uint64_t>(sb.integer("subject_seed", 0, INT64_MAX));
+  std::optional<DeviceRequest> device;
+  if (job->source_kind == "device") device = read_device_source(sb);
   if (job->source_kind == "recording") job->recording_id = sb.integer("recording_id", 1, INT64_MAX);
   sb.finish();
   std::optional<calib::ProtocolMarkers> markers;
@@ -171,12 +198,16 @@ json CalibrationManager::create(std::int64_t subject_id, const json& body) {
     markers = parse_markers(*events);
   }
   b.finish();
-  if (job->source_kind == "stream" && pace == "fast")
-    throw ApiError(422, "request.impossible", "a live EEG stream runs in real time: use pace realtime", "pace");
+  if ((job->source_kind == "stream" || job->source_kind == "device") && pace == "fast")
+    throw ApiError(422, "request.impossible", "a live EEG " + job->source_kind + " runs in real time: use pace realtime", "pace");
   if (job->source_kind == "stream") {
     std::string why;
     job->stream = ctx_.stream->lease(&why);
     if (!job->stream) throw ApiError(409, "stream.busy", why, "source.kind");
+  }
+  if (device) {
+    job->clock = std::make_shared<eeg::SteadyClock>();
+    job->stream = open_device(ctx_.config, *device, *job->clock, {});
   }
   if (job->recording_id) {
     const auto rec = ctx_.store->recording(*job->recording_id);
@@ -185,11 +216,12 @@ json CalibrationManager::create(std::int64_t subject_id, const json& body) {
     job->prepared = prepare_recording(ctx_, *rec, markers);
   }
   if (subject_running(subject_id)) throw ApiError(409, "calibration.conflict", "subject " + std::to_string(subject_id) + " is being calibrated already");
+  if (job->source_kind != "recording") require_recording_space(ctx_);
   job->subject_id = subject_id;
   job->window_s = window_s;
   job->epoch_filter = epoch_filter;
   job->fast = pace == "fast";
-  json source = {{"kind", job->source_kind}};
+  json source = device ? device->echo() : json{{"kind", job->source_kind}};
   if (job->source_kind == "virtual") source["subject_seed"] = job->subject_seed;
   if (job->recording_id) source["recording_id"] = *job->recording_id;
   job->request = {{"source", source}, {"window_s", window_s}, {"epoch_filter", epoch_filter}, {"pace", pace}};
@@ -274,9 +306,9 @@ void CalibrationManager::run(const std::shared_ptr<Job>& job) {
     }
     return m;
   };
+  std::optional<std::int64_t> recording_id = job->recording_id;
   try {
     calib::CalibrationRecording rec;
-    std::optional<std::int64_t> recording_id = job->recording_id;
     if (job->source_kind == "recording") {
       rec = std::move(*job->prepared);
       job->prepared.reset();
@@ -285,7 +317,9 @@ void CalibrationManager::run(const std::shared_ptr<Job>& job) {
       const auto schedule = calib::calibration_schedule(protocol);
       std::shared_ptr<eeg::Clock> clock;
       std::unique_ptr<eeg::VirtualSubject> subject;
-      if (job->stream) {
+      if (job->clock) {
+        clock = job->clock;  // the amplifier's
+      } else if (job->stream) {
         clock = ctx_.stream->clock();  // a person looks at the cues of the stimulus page
       } else {
         if (job->fast) clock = std::make_shared<eeg::SimulatedClock>();
@@ -293,7 +327,11 @@ void CalibrationManager::run(const std::shared_ptr<Job>& job) {
         subject = std::make_unique<eeg::VirtualSubject>(eeg::VirtualSubjectConfig::for_subject(job->subject_seed),
                                                         std::make_shared<eeg::ScriptedGaze>(calib::gaze_schedule(schedule)), *clock);
       }
-      CancellableSource source(job->stream ? *job->stream : static_cast<eeg::Source&>(*subject), job->cancel);
+      CancellableSource cancellable(job->stream ? *job->stream : static_cast<eeg::Source&>(*subject), job->cancel);
+      // The EEG is kept as it is recorded, with the protocol's markers as they happen.
+      KeptRecording kept(ctx_, job->subject_id, "calibration", "calibration-" + std::to_string(job->id), cancellable.info(),
+                         {{"calibration_id", job->id}, {"source", job->request["source"]}});
+      eeg::RecordedSource source(cancellable, kept.writer());
       const int n_total = protocol.n_blocks * protocol.n_stimuli;
       auto progress = [&](const calib::ProgressEvent& e) {
         const int done = e.phase == calib::Phase::done ? n_total : e.block * e.n_trials_per_block + e.trial;
@@ -304,6 +342,7 @@ void CalibrationManager::run(const std::shared_ptr<Job>& job) {
                         {"n_blocks", e.n_blocks},
                         {"n_trials_per_block", e.n_trials_per_block},
                         {"fraction", static_cast<double>(done) / n_total}};
+        if (const auto m = calib::protocol_marker(e, protocol, cancellable.info().srate_hz)) kept.writer().add_file_event(*m);
         json msg = p;
         msg["type"] = "calibration";
         msg["calibration_id"] = job->id;
@@ -319,26 +358,14 @@ void CalibrationManager::run(const std::shared_ptr<Job>& job) {
           ctx_.log->warning("calibration.progress_not_stored", {{"calibration_id", job->id}, {"error", ex.what()}});
         }
       };
-      rec = calib::record_calibration(source, *clock, protocol, progress);
-      // Keep the raw data: var/recordings/calibration-<id>.f32 + .json.
-      const auto dir = ctx_.var_dir / "recordings";
-      std::filesystem::create_directories(dir);
-      const std::string base = "calibration-" + std::to_string(job->id);
-      calib::save_recording(rec, dir / (base + ".json"));
-      db::Recording r;
-      r.subject_id = job->subject_id;
-      r.origin = "calibration";
-      r.format = "reach-f32";
-      r.path = "recordings/" + base + ".json";
-      std::error_code ec;
-      r.bytes = static_cast<std::int64_t>(std::filesystem::file_size(dir / (base + ".f32"), ec));
-      r.sha256_hex = file_sha256(dir / (base + ".f32"));
-      r.srate_hz = rec.recording.srate_hz;
-      r.n_channels = rec.recording.n_channels();
-      r.n_samples = rec.recording.n_samples();
-      r.meta = {{"channel_names", rec.recording.channel_names}, {"calibration_id", job->id},
-                {"source", job->request["source"]}};
-      recording_id = ctx_.store->insert_recording(r).id;
+      recording_id = kept.id();
+      try {
+        rec = calib::record_calibration(source, *clock, protocol, progress);
+      } catch (...) {
+        kept.finish({{"ended", "failed"}});  // what was recorded stays, readable
+        throw;
+      }
+      kept.finish(calib::protocol_json(rec));
     }
     calib::TrainParams tp;
     tp.features.window_s = job->window_s;
@@ -361,7 +388,7 @@ void CalibrationManager::run(const std::shared_ptr<Job>& job) {
     const auto* re = dynamic_cast<const Error*>(&e);
     const json error = {{"code", re ? re->code() : std::string("server.internal")}, {"message", e.what()}};
     try {
-      ctx_.store->finish_calibration(job->id, "failed", nullptr, std::nullopt, std::nullopt, error);
+      ctx_.store->finish_calibration(job->id, "failed", nullptr, std::nullopt, recording_id, error);
     } catch (const std::exception& ex) {
       ctx_.log->error("calibration.not_stored", {{"calibration_id", job->id}, {"error", ex.what()}});
     }

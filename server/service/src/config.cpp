@@ -21,6 +21,15 @@ std::string trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
+// "a, b,,c" → {a, b, c}
+std::vector<std::string> split_trimmed(const std::string& v) {
+  std::vector<std::string> out;
+  std::stringstream ss(v);
+  for (std::string item; std::getline(ss, item, ',');)
+    if (!trim(item).empty()) out.push_back(trim(item));
+  return out;
+}
+
 std::string env_name(const std::string& key) {
   std::string out = "REACH_";
   for (char c : key) out += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
@@ -60,6 +69,8 @@ const KeyDef kKeys[] = {
     {"stimulus_timeout_s", "pause a realtime session when its stimulus page stops reporting frames for this long, s (0: never)"},
     {"operator_absent_s", "pause a realtime session after this long without an operator connected, s (0: never)"},
     {"ur_host", "address of the real UR5 for sessions with robot \"ur\" (empty: refused)"},
+    {"max_recordings_gib", "disk the kept recordings (every calibration's and session's EEG) may use, GiB; when reached, calibrations and sessions refuse to start (0: no cap)"},
+    {"allowed_devices", "comma-separated eegdev plugins (biosemi, tobiia, datafile) that sessions and calibrations with source kind device may open; a device string can name files, so none by default"},
 };
 
 std::string text_of(const ServeConfig& c, const std::string& key) {
@@ -86,6 +97,10 @@ std::string text_of(const ServeConfig& c, const std::string& key) {
   else if (key == "operator_absent_s") o << c.operator_absent_s;
   else if (key == "stimulus_timeout_s") o << c.stimulus_timeout_s;
   else if (key == "ur_host") o << c.ur_host;
+  else if (key == "max_recordings_gib") o << c.max_recordings_gib;
+  else if (key == "allowed_devices") {
+    for (std::size_t i = 0; i < c.allowed_devices.size(); ++i) o << (i ? "," : "") << c.allowed_devices[i];
+  }
   return o.str();
 }
 
@@ -152,12 +167,8 @@ void set_key(ServeConfig& c, const std::string& key, const std::string& v, const
   else if (key == "worker_threads") c.worker_threads = static_cast<int>(parse_int(where, v, 1, 64));
   else if (key == "log_format") c.log_format = parse_choice(where, v, {"auto", "json", "text"});
   else if (key == "log_level") c.log_level = parse_choice(where, v, {"debug", "info", "warning", "error"});
-  else if (key == "allowed_origins") {
-    c.allowed_origins.clear();
-    std::stringstream ss(v);
-    for (std::string item; std::getline(ss, item, ',');)
-      if (!trim(item).empty()) c.allowed_origins.push_back(trim(item));
-  } else if (key == "metrics_public") c.metrics_public = parse_bool(where, v);
+  else if (key == "allowed_origins") c.allowed_origins = split_trimmed(v);
+  else if (key == "metrics_public") c.metrics_public = parse_bool(where, v);
   else if (key == "max_body_kib") c.max_body_kib = parse_int(where, v, 1, 1 << 20);
   else if (key == "max_upload_mib") c.max_upload_mib = parse_int(where, v, 1, 1 << 20);
   else if (key == "max_live_sessions") c.max_live_sessions = static_cast<int>(parse_int(where, v, 1, 10000));
@@ -168,6 +179,8 @@ void set_key(ServeConfig& c, const std::string& key, const std::string& v, const
   else if (key == "operator_absent_s") c.operator_absent_s = parse_double(where, v, 0.0, 86400.0);
   else if (key == "stimulus_timeout_s") c.stimulus_timeout_s = parse_double(where, v, 0.0, 86400.0);
   else if (key == "ur_host") c.ur_host = v;
+  else if (key == "allowed_devices") c.allowed_devices = split_trimmed(v);
+  else if (key == "max_recordings_gib") c.max_recordings_gib = parse_double(where, v, 0.0, 1e6);
   else throw InvalidArgument(where, "unknown key '" + key + "'", "one of the keys `reach serve --help` lists");
 }
 

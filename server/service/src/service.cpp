@@ -19,11 +19,14 @@
 #include "reach/calib/protocol.hpp"
 #include "reach/eeg/biosig_reader.hpp"
 #include "reach/eeg/biosig_writer.hpp"
+#include "reach/eeg/raw_recording.hpp"
 #include "reach/net/server.hpp"
 #include "reach/service/api_util.hpp"
 #include "reach/service/auth.hpp"
 #include "reach/service/calibrations.hpp"
 #include "reach/service/context.hpp"
+#include "reach/service/devices.hpp"
+#include "reach/service/recordings.hpp"
 #include "reach/service/experiments.hpp"
 #include "reach/service/sessions.hpp"
 #include "reach/service/stream_input.hpp"
@@ -283,9 +286,27 @@ void Service::Impl::add_routes() {
     require_subject(id);
     if (sessions->subject_live(id) || store->subject_has_live_session(id) || calibrations->subject_running(id))
       throw ApiError(409, "subject.has_live_session", "subject " + std::to_string(id) + " has a live session or calibration");
+    // Its recordings' files go with it (the rows go with the subject).
+    std::vector<fs::path> files;
+    db::PageRequest page;
+    page.limit = 500;
+    for (;;) {
+      const auto p = store->recordings(id, page);
+      for (const auto& rec : p.items)
+        for (const auto& f : recording_files(ctx.var_dir, rec)) files.push_back(f);
+      if (!p.next) break;
+      page.after_id = *p.next;
+    }
     store->delete_subject(id);
-    log.info("subject.deleted", {{"subject_id", id}});
+    std::error_code ec;
+    for (const auto& f : files) fs::remove(f, ec);
+    log.info("subject.deleted", {{"subject_id", id}, {"files_removed", files.size()}});
     return json_response(204, nullptr);
+  });
+
+  // Amplifiers: the eegdev plugins present, and which the configuration lets sessions open.
+  route("GET", api + "/devices", Access::write, [this](const net::Request&, const Principal&) {
+    return json_response(200, devices_json(config));
   });
 
   // Recordings.
@@ -295,11 +316,11 @@ void Service::Impl::add_routes() {
   fs::create_directories(*upload.stream_body_to);
   // Partial uploads and exports are made for one request; a server that died during one left
   // them behind.
-  for (const auto& [dir, ext] : {std::pair<fs::path, std::string>{ctx.var_dir / "uploads", ".part"},
-                                 std::pair<fs::path, std::string>{ctx.var_dir / "exports", ".gdf"}}) {
+  {
     std::error_code ec;
-    for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec))
-      if (it->path().extension() == ext) fs::remove(it->path(), ec);
+    for (auto it = fs::directory_iterator(ctx.var_dir / "uploads", ec); !ec && it != fs::directory_iterator(); it.increment(ec))
+      if (it->path().extension() == ".part") fs::remove(it->path(), ec);
+    fs::remove_all(ctx.var_dir / "exports", ec);  // nothing in it outlives its request
   }
   route("POST", api + "/subjects/{id}/recordings", Access::write, [this](const net::Request& r, const Principal&) {
     const auto id = path_id(r);
@@ -323,14 +344,13 @@ void Service::Impl::add_routes() {
     if (name.size() > 200) name = name.substr(0, 200);
     const auto dir = ctx.var_dir / "recordings";
     fs::create_directories(dir);
-    std::ifstream in(*r.body_file, std::ios::binary);
-    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    // Hashed in blocks and read by its header alone: memory stays bounded whatever the size.
     db::Recording rec;
     rec.subject_id = id;
     rec.origin = "upload";
     rec.format = format;
-    rec.bytes = static_cast<std::int64_t>(bytes.size());
-    rec.sha256_hex = sha256_hex(bytes);
+    rec.bytes = static_cast<std::int64_t>(fs::file_size(*r.body_file));
+    rec.sha256_hex = file_sha256_hex(*r.body_file);
     const std::string stored = "upload-" + rec.sha256_hex.substr(0, 16) + "." + format;
     rec.path = "recordings/" + stored;
     rec.meta = {{"file_name", name}};
@@ -338,19 +358,21 @@ void Service::Impl::add_routes() {
     cleanup.p = dir / stored;  // removed again unless the file is readable
     if (format != "mat") {
       try {
-        const auto data = eeg::read_biosig(dir / stored);
-        rec.srate_hz = data.srate_hz;
-        rec.n_channels = data.n_channels();
-        rec.n_samples = data.n_samples();
-        rec.meta["channel_names"] = data.channel_names;
-        rec.meta["n_events"] = data.events.size();
+        const auto header = eeg::read_biosig_header(dir / stored);
+        rec.srate_hz = header.srate_hz;
+        rec.n_channels = static_cast<int>(header.channel_names.size());
+        rec.n_samples = header.n_samples;
+        rec.meta["channel_names"] = header.channel_names;
+        rec.meta["n_events"] = header.n_events;
       } catch (const std::exception& e) {
         const auto* de = dynamic_cast<const DataError*>(&e);
         throw ApiError(422, de ? de->code() : "data.parse", std::string("the file is not a readable ") + format + " recording: " + e.what(), "body");
       }
     } else {
       // MATLAB files hold epochs in a layout the uploader knows; the header is checked on use.
-      if (bytes.size() < 128 || bytes.compare(0, 6, "MATLAB") != 0)
+      char head[6] = {};
+      std::ifstream(dir / stored, std::ios::binary).read(head, sizeof head);
+      if (rec.bytes < 128 || std::string(head, sizeof head) != "MATLAB")
         throw ApiError(422, "data.parse", "the file is not a MATLAB .mat file (no MATLAB header)", "body");
     }
     const auto saved = store->insert_recording(rec);
@@ -370,33 +392,36 @@ void Service::Impl::add_routes() {
     return json_response(200, recording_json(*rec));
   });
 
-  // The samples and markers of a recording as a GDF file any EEG toolbox opens (MNE, EEGLAB).
-  // An uploaded GDF goes out as it came; the server's own recordings are written for the request.
+  // The samples and markers of a recording as a file any EEG toolbox opens (MNE, EEGLAB,
+  // libbiosig): GDF 2, EDF+ or BDF+. An upload asked for in its own format goes out as it came;
+  // anything else is written for the request.
   route("GET", api + "/recordings/{id}/data", Access::read, [this](const net::Request& r, const Principal&) {
     const auto id = path_id(r);
     const auto rec = store->recording(id);
     if (!rec) throw not_found("recording", id);
     const std::string format = r.query.count("format") ? r.query.at("format") : "gdf";
-    if (format != "gdf") throw invalid_field("format", "'" + format + "' is not a format this server writes (gdf)");
+    if (format != "gdf" && format != "edf" && format != "bdf")
+      throw invalid_field("format", "'" + format + "' is not a format this server writes (gdf | edf | bdf)");
+    if (rec->format == "mat")
+      throw ApiError(422, "request.impossible", "a .mat recording holds epochs, not a continuous recording to export");
     net::Response resp;
     resp.content_type = "application/octet-stream";
-    const std::string name = "recording-" + std::to_string(id) + ".gdf";
+    const std::string name = "recording-" + std::to_string(id) + "." + format;
     resp.headers.push_back({"Content-Disposition", "attachment; filename=\"" + name + "\""});
     const fs::path stored = ctx.var_dir / rec->path;
-    if (rec->format == "gdf") {
+    if (rec->format == format) {
       resp.body_file = stored;
       return resp;
     }
-    if (rec->format == "mat")
-      throw ApiError(422, "request.impossible", "a .mat recording holds epochs, not a continuous recording to export");
-    const eeg::Recording data = rec->format == "reach-f32" ? calib::load_recording(stored).recording : eeg::read_biosig(stored);
+    const eeg::Recording data = rec->format == "reach-f32" ? eeg::load_raw(stored) : eeg::read_biosig(stored);
     const auto subject = store->subject(rec->subject_id);
     const fs::path dir = ctx.var_dir / "exports";
     fs::create_directories(dir);
     static std::atomic<std::uint64_t> n_exports{0};
-    const fs::path out = dir / ("export-" + std::to_string(id) + "-" + std::to_string(n_exports++) + ".gdf");
+    const fs::path out = dir / ("export-" + std::to_string(id) + "-" + std::to_string(n_exports++) + "." + format);
     try {
-      eeg::write_gdf(data, out, {subject ? subject->code : "", rec->origin + " recording " + std::to_string(id), "uV"});
+      eeg::write_eeg_file(data, out, eeg::eeg_file_format_from(format),
+                          {subject ? subject->code : "", rec->origin + " recording " + std::to_string(id), "uV"});
     } catch (...) {
       std::error_code ec;
       fs::remove(out, ec);
@@ -406,6 +431,22 @@ void Service::Impl::add_routes() {
     resp.remove_body_file = true;
     return resp;
   }, {"format"});
+
+  // Retention is the operator's: a recording and its files go; the calibrations and sessions
+  // that recorded it keep a null link. One a live session or running calibration is writing or
+  // reading is refused.
+  route("DELETE", api + "/recordings/{id}", Access::admin, [this](const net::Request& r, const Principal&) {
+    const auto id = path_id(r);
+    const auto rec = store->recording(id);
+    if (!rec) throw not_found("recording", id);
+    if (sessions->uses_recording(id) || calibrations->uses_recording(id))
+      throw ApiError(409, "recording.in_use", "recording " + std::to_string(id) + " is used by a live session or a running calibration");
+    store->delete_recording(id);
+    std::error_code ec;
+    for (const auto& f : recording_files(ctx.var_dir, *rec)) fs::remove(f, ec);
+    log.info("recording.deleted", {{"recording_id", id}, {"bytes", rec->bytes}});
+    return json_response(204, nullptr);
+  });
 
   // Calibrations.
   route("POST", api + "/subjects/{id}/calibrations", Access::write, [this](const net::Request& r, const Principal&) {
@@ -774,6 +815,8 @@ void Service::start() {
   m.ctx.metrics = &m.metrics;
   m.ctx.log = &m.log;
   m.ctx.stream = &m.stream;
+  // Recordings a crash left as they were being written are made readable before anything runs.
+  if (const int n = recover_recordings(m.ctx)) m.log.warning("recordings.recovered", {{"count", n}});
   m.ctx.decode_latency = &m.metrics.histogram("reach_decode_step_seconds", "Wall time of one decision step (decode + velocity law)", log_buckets(1e-5, 1.0, 20));
   m.ctx.realtime_decode_latency = &m.metrics.histogram("reach_realtime_decode_step_seconds",
                                                        "Wall time of one decision step of a realtime session", log_buckets(1e-5, 1.0, 20));

@@ -7,9 +7,12 @@
 #include "reach/calib/protocol.hpp"
 #include "reach/eeg/biosig_reader.hpp"
 #include "reach/eeg/file_replay.hpp"
+#include "reach/eeg/raw_recording.hpp"
 #include "reach/eeg/virtual_subject.hpp"
 #include "reach/service/api_util.hpp"
+#include "reach/service/devices.hpp"
 #include "reach/service/fair_gate.hpp"
+#include "reach/service/recordings.hpp"
 #include "reach/service/scheduling.hpp"
 #include "reach/service/stream_input.hpp"
 #include "reach/service/views.hpp"
@@ -79,7 +82,7 @@ std::unique_ptr<eeg::Source> recording_source(ServiceContext& ctx, std::int64_t 
   if (!rec) throw ApiError(404, "recording.not_found", "no recording with id " + std::to_string(recording_id), "source.recording_id");
   const auto path = ctx.var_dir / rec->path;
   eeg::Recording data;
-  if (rec->format == "reach-f32") data = calib::load_recording(path).recording;
+  if (rec->format == "reach-f32") data = eeg::load_raw(path);
   else if (rec->format == "gdf" || rec->format == "edf" || rec->format == "bdf") data = eeg::read_biosig(path);
   else throw ApiError(422, "request.impossible", "a session cannot replay a ." + rec->format + " recording", "source.recording_id");
   eeg::ReplayOptions opt;
@@ -109,17 +112,22 @@ public:
   bool uses_real_robot() const { return real_robot_; }
   bool uses_stream() const { return hello_.value("source", "") == "stream"; }
 
-  void attach(task::SessionConfig cfg, task::SessionParts parts, std::shared_ptr<eeg::ExternalGaze> gaze) {
+  // Takes the recording once the runner is built (the recording stays the caller's to discard
+  // when this throws).
+  void attach(task::SessionConfig cfg, task::SessionParts parts, std::shared_ptr<eeg::ExternalGaze> gaze,
+              std::unique_ptr<KeptRecording>& recording) {
     gaze_ = std::move(gaze);
     v_cons_ = parts.model.v_cons_px_s;
     step_s_ = cfg.task.step_s;
     runner_ = std::make_unique<task::SessionRunner>(std::move(cfg), std::move(parts), *this);
+    recording_ = std::move(recording);
   }
   ~LiveSession() override {
     if (runner_) {
       runner_->stop();
       runner_->join();
     }
+    if (recording_) recording_->finish({{"ended", "closed"}});  // a session that never started
   }
 
   std::int64_t id() const { return rec_.id; }
@@ -183,6 +191,24 @@ public:
     }
     publish({{"type", "session"}, {"state", s}, {"reason", reason}}, net::Priority::reliable);
     ctx_.log->info("session.state", {{"session_id", rec_.id}, {"state", s}, {"reason", reason}});
+    if (state == task::SessionState::running) mark(marker::kSessionRunning, "session " + s + ": " + reason);
+    else if (state == task::SessionState::paused) mark(marker::kSessionPaused, "session paused: " + reason);
+    else if (state != task::SessionState::created) {
+      mark(marker::kSessionEnded, "session " + s + ": " + reason);
+      if (recording_) recording_->finish({{"ended", s}});
+    }
+  }
+
+  // A marker in the session's recording. The recording is the session's record of its EEG: when
+  // it cannot be written the session pauses (the arm stops) rather than run unrecorded.
+  void mark(int code, const std::string& label) {
+    if (!recording_ || recording_failed_) return;
+    try {
+      recording_->marker(code, label);
+    } catch (const std::exception& e) {
+      recording_failed_ = true;
+      pause_with_alert("recording.failed", "error", std::string("the EEG recording cannot be written: session paused, arm stopped; ") + e.what());
+    }
   }
 
   void on_frame(const task::StateFrame& f) override {
@@ -234,6 +260,13 @@ public:
       last_step_t_s_ = s.t_s;
     }
     if (ctx_.steps_total) ++*ctx_.steps_total;
+    if (s.cls >= 0) {
+      char label[96];
+      std::snprintf(label, sizeof label, "decision class=%d d=%.3f speed=%.2f", s.cls, s.d, s.speed_px_s);
+      mark(marker::kDecision + s.cls, label);
+    } else {
+      mark(marker::kDecisionSkipped, "decision skipped");
+    }
     // A fast session makes hundreds of steps a second: viewers may lose some, never a trial.
     publish(step_message(s, tid), fast_ ? net::Priority::droppable : net::Priority::reliable);
   }
@@ -255,6 +288,8 @@ public:
     } catch (const std::exception& e) {
       ctx_.log->error("trial.not_stored", {{"session_id", rec_.id}, {"error", e.what()}});
     }
+    mark(marker::kTrialStart, "trial " + std::to_string(t.trial_index) + " attempt " + std::to_string(t.attempt) +
+                                  " targets " + rec.targets.dump());
     publish({{"type", "trial"},
              {"event", "started"},
              {"trial_id", opt(id)},
@@ -278,6 +313,8 @@ public:
       }
     }
     if (ctx_.trials_total) ++*ctx_.trials_total;
+    mark(m.status == "hit" ? marker::kTrialHit : m.status == "failed" ? marker::kTrialFailed : marker::kTrialAborted,
+         "trial " + std::to_string(t.trial_index) + " attempt " + std::to_string(t.attempt) + " " + m.status);
     publish({{"type", "trial"},
              {"event", "ended"},
              {"trial_id", opt(id)},
@@ -298,6 +335,7 @@ public:
     e.data = {{"t_s", a.t_s}};
     ctx_.writer->enqueue(e);
     if (ctx_.alerts_total) ++*ctx_.alerts_total;
+    if (a.kind != "recording.failed") mark(marker::kAlert, "alert " + a.kind + ": " + a.message);
     publish({{"type", "alert"}, {"kind", a.kind}, {"level", a.level}, {"message", a.message}, {"t", a.t_s}},
             net::Priority::reliable);
     ctx_.log->warning("session.alert", {{"session_id", rec_.id}, {"kind", a.kind}, {"message", a.message}});
@@ -313,6 +351,8 @@ private:
   json hello_;
   bool fast_, real_robot_;
   std::string channel_;
+  std::unique_ptr<KeptRecording> recording_;  // before runner_: its source writes into it
+  bool recording_failed_ = false;               // loop thread only
   std::unique_ptr<task::SessionRunner> runner_;
   std::shared_ptr<eeg::ExternalGaze> gaze_;
   std::map<std::pair<int, int>, std::int64_t> trial_ids_;  // loop thread only
@@ -369,6 +409,23 @@ bool SessionManager::subject_live(std::int64_t subject_id) {
 
 bool SessionManager::exists(std::int64_t id) { return ctx_.store->session(id).has_value(); }
 
+bool SessionManager::uses_recording(std::int64_t recording_id) {
+  std::vector<std::int64_t> ids;
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& [id, s] : live_)
+      if (s->live()) ids.push_back(id);
+  }
+  for (const auto id : ids) {
+    const auto rec = ctx_.store->session(id);
+    if (!rec) continue;
+    if (rec->recording_id == recording_id) return true;
+    const auto& src = rec->config.value("source", json::object());
+    if (src.value("kind", "") == "recording" && src.value("recording_id", std::int64_t{0}) == recording_id) return true;
+  }
+  return false;
+}
+
 json SessionManager::session_json(const db::Session& s) {
   json j = {{"id", s.id},
             {"subject_id", s.subject_id},
@@ -379,6 +436,7 @@ json SessionManager::session_json(const db::Session& s) {
             {"created_utc", s.created_utc},
             {"started_utc", opt(s.started_utc)},
             {"ended_utc", opt(s.ended_utc)},
+            {"recording_id", opt(s.recording_id)},
             {"ws", "/ws/sessions/" + std::to_string(s.id)}};
   json counts = {{"trials_done", 0}, {"hits", 0}, {"failures", 0}, {"steps", 0},
                  {"current_trial", -1}, {"current_attempt", 0}, {"t_s", 0.0}};
@@ -436,7 +494,9 @@ json SessionManager::create(const json& body) {
   const json* targets_in = b.opt_value("targets");
   const json& source_in = b.object("source");
   BodyReader sb(source_in, "source.");
-  const std::string source_kind = sb.choice("kind", {"virtual", "gaze", "stream", "recording"});
+  const std::string source_kind = sb.choice("kind", {"virtual", "gaze", "stream", "recording", "device"});
+  std::optional<DeviceRequest> device;
+  if (source_kind == "device") device = read_device_source(sb);
   std::optional<std::int64_t> subject_seed, recording_id;
   if (source_kind == "virtual" || source_kind == "gaze") subject_seed = sb.opt_integer("subject_seed", 0, INT64_MAX);
   // How the virtual subject looks for the target (eeg::TaskGaze): the paper's runs by default.
@@ -451,8 +511,8 @@ json SessionManager::create(const json& body) {
   if (model_id && (!model || model->subject_id != subject_id))
     throw ApiError(404, "model.not_found", "subject " + std::to_string(subject_id) + " has no model " + std::to_string(*model_id), "model_id");
   if (!model) throw ApiError(422, "model.none", "subject " + std::to_string(subject_id) + " has no calibrated model; calibrate first", "model_id");
-  if (source_kind == "stream" && pace == "fast")
-    throw ApiError(422, "request.impossible", "a live EEG stream runs in real time: use pace realtime", "pace");
+  if ((source_kind == "stream" || source_kind == "device") && pace == "fast")
+    throw ApiError(422, "request.impossible", "a live EEG " + source_kind + " runs in real time: use pace realtime", "pace");
   if (robot == "ur" && ctx_.config.ur_host.empty())
     throw ApiError(422, "request.impossible", "robot \"ur\" needs the server's ur_host setting", "robot");
   if (robot == "ur") {
@@ -530,6 +590,11 @@ json SessionManager::create(const json& body) {
     std::string why;
     parts.source = ctx_.stream->lease(&why);
     if (!parts.source) throw ApiError(409, "stream.busy", why, "source.kind");
+  } else if (source_kind == "device") {
+    std::vector<std::string> model_channels;
+    if (model->model.contains("decoder") && model->model["decoder"].contains("channel_names"))
+      model_channels = model->model["decoder"]["channel_names"].get<std::vector<std::string>>();
+    parts.source = open_device(ctx_.config, *device, *parts.clock, model_channels);
   } else {
     parts.source = recording_source(ctx_, *recording_id, *parts.clock);
   }
@@ -553,7 +618,7 @@ json SessionManager::create(const json& body) {
     if (cfg.task.kind == task::TaskKind::single) targets.push_back(json::array({trial[0].x(), trial[0].y()}));
     else targets.push_back(targets_json(trial));
   }
-  json source = {{"kind", source_kind}};
+  json source = device ? device->echo() : json{{"kind", source_kind}};
   if (subject_seed) source["subject_seed"] = *subject_seed;
   if (!gaze_path.empty()) source["gaze_path"] = gaze_path;
   if (recording_id) source["recording_id"] = *recording_id;
@@ -561,7 +626,21 @@ json SessionManager::create(const json& body) {
                          {"task", task_name},        {"targets", targets},            {"n_trials", cfg.trials.size()},
                          {"source", source},         {"robot", robot},                {"pace", pace},
                          {"seed", seed},             {"autostart", autostart}};
+  require_recording_space(ctx_);
   const db::Session rec = ctx_.store->insert_session(subject_id, model->id, accepted);
+  // The session's EEG is kept as it runs: its source writes every chunk it delivers.
+  std::unique_ptr<KeptRecording> recording;
+  try {
+    recording = std::make_unique<KeptRecording>(ctx_, subject_id, "session", "session-" + std::to_string(rec.id),
+                                                parts.source->info(),
+                                                json{{"session_id", rec.id}, {"method", method}, {"task", task_name},
+                                                     {"source", source}});
+    ctx_.store->set_session_recording(rec.id, recording->id());
+  } catch (const std::exception& e) {
+    ctx_.store->set_session_state(rec.id, "failed", {{"code", "recording.failed"}, {"message", e.what()}});
+    throw ApiError(507, "recordings.unwritable", std::string("the session's EEG cannot be recorded, so it does not start: ") + e.what());
+  }
+  parts.source = std::make_unique<eeg::RecordedSource>(std::move(parts.source), recording->writer());
 
   json hello = base_hello("", pace);
   // The stimulus screen draws these only: DV and DAV show the bright four.
@@ -578,8 +657,9 @@ json SessionManager::create(const json& body) {
   hello["source"] = source_kind;
   auto live = std::make_shared<LiveSession>(ctx_, rec, hello, fast, robot == "ur");
   try {
-    live->attach(std::move(cfg), std::move(parts), external);
+    live->attach(std::move(cfg), std::move(parts), external, recording);
   } catch (const Error& e) {
+    if (recording) recording->discard();
     ctx_.store->set_session_state(rec.id, "failed", {{"code", e.code()}, {"message", e.what()}});
     throw ApiError(422, "request.impossible", std::string("the session cannot run: ") + e.what());
   }

@@ -217,7 +217,9 @@ struct SessionRunner::Impl {
           taint_until = std::max(taint_until, decoder.samples_seen() + decoder.window_samples());
           break;
         case eeg::StreamIssueKind::lagging: alert("eeg.lagging", "warning", s.message); break;
-        case eeg::StreamIssueKind::ended: throw Error("eeg.ended", s.message);
+        case eeg::StreamIssueKind::ended:  // nothing more will come (a file's end, an amplifier gone)
+          alert("eeg.ended", "error", s.message);
+          throw Error("eeg.ended", s.message);
       }
     }
     for (const auto& c : p.chunks) {

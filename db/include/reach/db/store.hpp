@@ -64,7 +64,7 @@ struct Token {
 struct Recording {
   std::int64_t id = 0;
   std::int64_t subject_id = 0;
-  std::string origin;     // "calibration" (recorded by the server) | "upload"
+  std::string origin;     // "calibration" | "session" (recorded by the server) | "upload"
   std::string format;     // "reach-f32" | "gdf" | "edf" | "bdf" | "mat"
   std::string path;       // relative to the var directory
   std::int64_t bytes = 0;
@@ -111,6 +111,7 @@ struct Session {
   nlohmann::json error;                              // null or {"code", "message"}
   std::string created_utc;
   std::optional<std::string> started_utc, ended_utc;
+  std::optional<std::int64_t> recording_id;        // its EEG as it ran (origin "session")
 };
 
 struct Trial {
@@ -235,6 +236,14 @@ public:
   // Recordings.
   Recording insert_recording(const Recording& r);  // id and created_utc assigned
   std::optional<Recording> recording(std::int64_t id);
+  // What a recording written as it ran ends with: bytes, sha256_hex, n_samples and meta.
+  void finish_recording(const Recording& r);
+  // Removes the row; the calibrations and sessions that pointed at it keep a null link. The
+  // files are the caller's. False when there is no such recording.
+  bool delete_recording(std::int64_t id);
+  std::int64_t recordings_bytes();  // the bytes of every recording the store knows
+  std::vector<Recording> unfinished_recordings();  // meta.status "recording": written as a run went
+  void set_session_recording(std::int64_t session_id, std::int64_t recording_id);
   Page<Recording> recordings(std::int64_t subject_id, const PageRequest& page);
 
   // Calibrations.

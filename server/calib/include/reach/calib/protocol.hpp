@@ -7,7 +7,10 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "reach/calib/train.hpp"
 #include "reach/eeg/source.hpp"
@@ -60,9 +63,14 @@ struct CalibrationRecording {
                              // source's events and the protocol's cue/flicker markers
 };
 
-// Marker codes the protocol writes into the recording (+ stimulus index).
+// Marker codes the protocol writes into the recording (+ stimulus index for cue and flicker).
 inline constexpr int kCueEventBase = 0x2000;
 inline constexpr int kFlickerEventBase = 0x2100;
+inline constexpr int kRestEvent = 0x2200;  // the rest after a block
+
+// The marker of a phase change (cue, flicker onset, rest; none for the others), at the sample of
+// its protocol time, lasting its phase.
+std::optional<eeg::Event> protocol_marker(const ProgressEvent& e, const ProtocolParams& params, double srate_hz);
 
 struct RecordLimits {
   double stall_s = 2.0;   // no data for this long (clock time): the run stops with an error
@@ -82,6 +90,8 @@ CalibrationRecording record_calibration(eeg::Source& source, eeg::Clock& clock, 
 // so the round trip is exact. Throws DataError naming the file on any failure.
 void save_recording(const CalibrationRecording& rec, const std::filesystem::path& path);
 CalibrationRecording load_recording(const std::filesystem::path& path);  // path with or without .json
+// The protocol and schedule as they go into PATH.json (eeg::save_raw's extra, or a writer's).
+nlohmann::json protocol_json(const CalibrationRecording& rec);
 
 // Cuts every trial to flicker end + latency and trains (train()). Each trial starts at flicker
 // onset for zero-phase epochs; for causal ones (the default) cue_s earlier, and

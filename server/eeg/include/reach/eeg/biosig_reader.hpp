@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "reach/eeg/recording.hpp"
 
@@ -36,6 +37,18 @@ inline constexpr std::uint64_t kMaxBiosigSampleBytes = std::uint64_t{4} << 30;  
 // one, else the OpenViBE stimulation name (openvibe_stimulation_name), else empty.
 Recording read_biosig(const std::filesystem::path& path);
 Recording read_biosig(const std::filesystem::path& path, const BiosigOptions& options);
+
+// What a file holds, from its header and event table alone (the samples are not decoded: memory
+// stays bounded whatever the file's size). The same checks and errors as read_biosig, but for
+// those of the samples themselves (non-finite values).
+struct BiosigHeader {
+  double srate_hz = 0.0;
+  std::vector<std::string> channel_names;
+  std::int64_t n_samples = 0;
+  std::int64_t n_events = 0;
+  std::string format;  // libbiosig's name of the file type, e.g. "GDF"
+};
+BiosigHeader read_biosig_header(const std::filesystem::path& path);
 
 // OpenViBE stimulation codes found in the exo data set's GDF files.
 namespace openvibe {

@@ -9,6 +9,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <filesystem>
 #include <string>
 
 #include "reach/db/store.hpp"
@@ -61,6 +62,8 @@ private:
 };
 
 std::string sha256_hex(const std::string& data);
+// Of a file, read in 64 KiB blocks (any size, bounded memory).
+std::string file_sha256_hex(const std::filesystem::path& path);
 std::string random_bytes(std::size_t n);           // from the OS CSPRNG (OpenSSL RAND_bytes)
 std::string hex(const std::string& bytes);
 std::string base64url(const std::string& bytes);   // no padding

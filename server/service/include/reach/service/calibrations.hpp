@@ -25,6 +25,7 @@ public:
   nlohmann::json create(std::int64_t subject_id, const nlohmann::json& body);  // → 202 body
   int running();
   bool subject_running(std::int64_t subject_id);
+  bool uses_recording(std::int64_t recording_id);  // a running calibration records into it or trains from it
   // hello and the last progress, sent before the connection joins the channel.
   std::vector<std::string> greeting(std::int64_t id, const std::string& role);
   void shutdown();  // cancels the running jobs (they end failed: server.shutdown) and joins

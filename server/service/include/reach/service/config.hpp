@@ -34,6 +34,8 @@ struct ServeConfig {
   double operator_absent_s = 60.0;        // > 0: a realtime session pauses when no operator has
                                           // been connected for this long (0: never)
   std::string ur_host;                    // the real UR's address for robot "ur" (empty: refused)
+  std::vector<std::string> allowed_devices;  // eegdev plugins sessions may open (empty: none)
+  double max_recordings_gib = 50.0;       // disk the kept recordings may use; reached: nothing new starts (0: no cap)
 
   std::string var_dir() const;            // var, or the database's directory
 };

@@ -37,6 +37,8 @@ public:
 
   // WebSocket side of /ws/sessions/{id}.
   bool exists(std::int64_t id);
+  // A live session records into it, or replays it.
+  bool uses_recording(std::int64_t recording_id);
   // hello and the session's state, sent before the connection joins the channel.
   std::vector<std::string> greeting(std::int64_t id, const std::string& role);
   void on_open(std::int64_t id, const std::shared_ptr<net::WsConnection>& c);
