@@ -473,6 +473,11 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: '`calibration.conflict`: the subject is being calibrated already; `stream.busy`: no EEG bridge, or another session or calibration uses it.'
+          content:
+            application/json:
+              schema: {$ref: 'schemas/error.json'}
         '413': {$ref: '#/components/responses/TooLarge'}
         '415': {$ref: '#/components/responses/UnsupportedMediaType'}
         '422': {$ref: '#/components/responses/Unprocessable'}

@@ -101,6 +101,52 @@ def validate(schema_path, instance, proto=PROTO):
 
 
 # ------------------------------------------------------------------------------------------
+_operations = {}
+
+
+def _openapi_operations(proto=PROTO):
+    """[(method, compiled path regex, template, operation)] of openapi.yaml, the API prefix
+    (servers[0].url's path) included; the WebSocket upgrades are left out."""
+    import re
+    key = str(proto)
+    if key not in _operations:
+        doc = yaml.safe_load((proto / "openapi.yaml").read_text(encoding="utf-8"))
+        prefix = urllib.parse.urlparse(doc.get("servers", [{}])[0].get("url", "")).path.rstrip("/")
+        ops = []
+        for template, item in doc.get("paths", {}).items():
+            full = template if template.startswith("/ws/") or template == "/metrics" else prefix + template
+            rx = re.compile("^" + re.sub(r"\\{[^/]+\\}", "[^/]+", re.escape(full)) + "$")
+            for method in HTTP_METHODS:
+                if method in item:
+                    ops.append((method.upper(), rx, template, item[method]))
+        _operations[key] = ops
+    return _operations[key]
+
+
+def response_errors(method, path, status, content_type, body, proto=PROTO):
+    """Checks a real response against the OpenAPI document: the operation (method and path)
+    must exist, must document the status, and a JSON body must validate against the schema the
+    document gives for it. Returns a list of problems ([] = as documented)."""
+    ops = [op for op in _openapi_operations(proto) if op[0] == method and op[1].match(path)]
+    if not ops:
+        return ["%s %s is not an operation of openapi.yaml" % (method, path)]
+    _, _, template, op = ops[0]
+    responses = op.get("responses", {})
+    spec = responses.get(str(status))
+    if spec is None:
+        return ["%s %s (%s) answered %d, which the operation does not document (%s)" % (
+            method, path, template, status, ", ".join(sorted(responses)))]
+    if "$ref" in spec:
+        spec = _pointer(yaml.safe_load((proto / "openapi.yaml").read_text(encoding="utf-8")), spec["$ref"].split("#", 1)[1])
+    json_schema = spec.get("content", {}).get("application/json", {}).get("schema")
+    if json_schema is None or not content_type.startswith("application/json"):
+        return []
+    ref = json_schema.get("$ref")
+    if ref is None:
+        return []
+    return ["%s %s -> %d: %s" % (method, path, status, e) for e in errors(ref, body, proto)]
+
+
 def _walk_refs(node, where=""):
     """Yields (json-pointer-ish location, ref) of every $ref in a document."""
     if isinstance(node, dict):

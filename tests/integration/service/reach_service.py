@@ -144,6 +144,7 @@ class Server:
             check(ok, "%s %s → %d, expected %s: %s" % (method, path, r.status_code, expect, r.text[:500]))
         if r.status_code >= 400 and r.headers.get("Content-Type", "").startswith("application/json"):
             validate("schemas/error.json", r.json(), "%s %s error body" % (method, path))
+        check_documented(method, path, r)
         if schema and r.status_code < 300 and r.text:
             validate(schema, r.json(), "%s %s" % (method, path))
         return r
@@ -153,6 +154,27 @@ class Server:
         if subprotocol:
             return websocket.create_connection(url, timeout=timeout_s, subprotocols=["reach.v1", "bearer." + token])
         return websocket.create_connection(url + "?token=" + token, timeout=timeout_s)
+
+
+def check_documented(method, path, r):
+    """Every real response against openapi.yaml: its operation documents the status, and the
+    JSON body validates against the schema given there (jsonschema, Draft 2020-12). A probe of
+    a path that is no operation (the abuse tests') is left to its own test."""
+    path = path.split("?", 1)[0]
+    if not (path.startswith("/api/") or path == "/metrics"):
+        return
+    ctype = r.headers.get("Content-Type", "")
+    body = None
+    if ctype.startswith("application/json") and r.content:
+        try:
+            body = r.json()
+        except ValueError:
+            raise Failure("%s %s answered invalid JSON: %r" % (method, path, r.text[:200]))
+    problems = proto_check.response_errors(method, path, r.status_code, ctype, body)
+    if problems and problems[0].endswith("is not an operation of openapi.yaml") and r.status_code >= 400:
+        return
+    if problems:
+        raise Failure("the response is not as proto/openapi.yaml documents it:\n  " + "\n  ".join(problems[:5]))
 
 
 def validate(schema, instance, what):
