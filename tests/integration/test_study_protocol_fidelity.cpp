@@ -33,7 +33,9 @@ TEST(StudyFidelity, DvAndDav_DecodeBrightStimuliNearTheTarget_TheProposedMethodD
     if (s.cls < 0 || std::hypot(s.cursor_x_px - s.target_x_px, s.cursor_y_px - s.target_y_px) > 120.0) continue;
     near_d[s.method].first += s.d;
     ++near_d[s.method].second;
-    if (s.method != "proposed") EXPECT_TRUE(s.gaze < 0 || s.gaze % 2 == 0) << s.method << " looked at dim stimulus " << s.gaze;
+    if (s.method != "proposed") {
+      EXPECT_TRUE(s.gaze < 0 || s.gaze % 2 == 0) << s.method << " looked at dim stimulus " << s.gaze;
+    }
   }
   const double p = near_d["proposed"].first / near_d["proposed"].second;
   for (const char* m : {"dav", "dv"}) {

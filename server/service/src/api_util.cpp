@@ -5,6 +5,62 @@
 
 namespace reach::service {
 
+WireError to_wire(const std::exception& e) {
+  WireError w;
+  if (const auto* a = dynamic_cast<const ApiError*>(&e)) {
+    w.status = a->status();
+    w.code = a->code();
+    w.message = a->what();
+    w.field = a->field();
+  } else if (const auto* ia = dynamic_cast<const InvalidArgument*>(&e)) {
+    w.status = 400;
+    w.code = "request.invalid_field";
+    w.message = ia->what();
+    w.field = ia->param();
+  } else if (const auto* d = dynamic_cast<const db::DbError*>(&e)) {
+    if (d->code() == "db.constraint") {
+      w.status = 409;
+      w.code = "request.conflict";
+      w.message = d->what();
+    } else if (d->code() == "db.unwritable" || d->code() == "db.busy") {
+      w.status = 503;
+      w.code = "server.unavailable";
+      w.message = "the database cannot be written now (" + d->code() + "); try again";
+      w.retry_after_s = 5;
+    } else {
+      w.code = "server.internal";
+      w.message = "a database error (" + d->code() + "); the detail is in the server's log";
+      w.internal = true;
+    }
+  } else if (const auto* r = dynamic_cast<const Error*>(&e)) {
+    w.code = r->code();
+    w.message = r->what();
+    w.internal = true;
+  } else {
+    w.code = "server.internal";
+    w.message = e.what();
+    w.internal = true;
+  }
+  return w;
+}
+
+net::Response error_response(const WireError& w) {
+  net::Response r = net::error_response(w.status, w.code, w.message, w.field);
+  if (w.retry_after_s) r.headers.push_back({"Retry-After", std::to_string(*w.retry_after_s)});
+  return r;
+}
+
+nlohmann::json error_message(const std::string& code, const std::string& message, const std::string& field) {
+  return {{"type", "error"}, {"code", code}, {"message", message},
+          {"field", field.empty() ? nlohmann::json(nullptr) : nlohmann::json(field)}};
+}
+
+nlohmann::json error_message(const WireError& w) { return error_message(w.code, w.message, w.field); }
+
+std::string wire_text(const nlohmann::json& j) {
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 ApiError not_found(const std::string& resource, std::int64_t id) {
   return ApiError(404, resource + ".not_found", "no " + resource + " with id " + std::to_string(id));
 }
@@ -183,7 +239,7 @@ db::PageRequest page_from(const net::Request& r) {
 net::Response json_response(int status, const nlohmann::json& body) {
   net::Response r;
   r.status = status;
-  r.body = status == 204 ? "" : body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  r.body = status == 204 ? "" : wire_text(body);
   return r;
 }
 

@@ -266,14 +266,14 @@ std::vector<std::string> CalibrationManager::greeting(std::int64_t id, const std
   json hello = base_hello(role, rec ? rec->request.value("pace", "realtime") : "realtime");
   hello["calibration_id"] = id;
   hello["status"] = rec ? rec->status : "failed";
-  std::vector<std::string> out{hello.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)};
+  std::vector<std::string> out{wire_text(hello)};
   if (last.is_null() && rec && rec->progress.contains("phase")) {
     last = rec->progress;
     last["type"] = "calibration";
     last["calibration_id"] = id;
     last["status"] = rec->status;
   }
-  if (!last.is_null()) out.push_back(last.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+  if (!last.is_null()) out.push_back(wire_text(last));
   return out;
 }
 
@@ -281,7 +281,7 @@ void CalibrationManager::run(const std::shared_ptr<Job>& job) {
   // A fast calibration is headless work: it yields the CPU to realtime sessions.
   apply_thread_role(job->fast ? ThreadRole::background : ThreadRole::realtime_loop);
   const std::string channel = "calibration/" + std::to_string(job->id);
-  auto publish = [&](const json& j) { ctx_.server->publish(channel, j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), net::Priority::reliable); };
+  auto publish = [&](const json& j) { ctx_.server->publish(channel, wire_text(j), net::Priority::reliable); };
   // The last progress message with the final status (and the model or the error).
   auto final_message = [&](const std::string& status, const json& extra) {
     json m;

@@ -173,13 +173,13 @@ std::vector<std::string> ExperimentManager::greeting(std::int64_t id, const std:
   json hello = base_hello(role, "fast");
   hello["experiment_id"] = id;
   hello["status"] = rec ? rec->status : "failed";
-  std::vector<std::string> out{hello.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)};
+  std::vector<std::string> out{wire_text(hello)};
   if (rec) {
     json p = rec->progress;
     p["type"] = "experiment";
     p["experiment_id"] = id;
     p["status"] = rec->status;
-    out.push_back(p.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+    out.push_back(wire_text(p));
   }
   return out;
 }
@@ -195,7 +195,7 @@ void ExperimentManager::run(const std::shared_ptr<Job>& job) {
     msg["type"] = "experiment";
     msg["experiment_id"] = job->id;
     msg["status"] = status;
-    ctx_.server->publish(channel, msg.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), net::Priority::reliable);
+    ctx_.server->publish(channel, wire_text(msg), net::Priority::reliable);
     try {
       ctx_.store->update_experiment_progress(job->id, p);
     } catch (const std::exception& e) {
@@ -226,7 +226,7 @@ void ExperimentManager::run(const std::shared_ptr<Job>& job) {
     }
     json msg = {{"type", "experiment"}, {"experiment_id", job->id}, {"status", "failed"}, {"subjects", job->config.subjects},
                 {"subjects_done", 0}, {"fraction", 0.0}, {"error", error}};
-    ctx_.server->publish(channel, msg.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), net::Priority::reliable);
+    ctx_.server->publish(channel, wire_text(msg), net::Priority::reliable);
     ctx_.log->warning("experiment.failed", {{"experiment_id", job->id}, {"error", error}});
   }
   job->done = true;

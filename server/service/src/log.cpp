@@ -1,6 +1,7 @@
 #include "reach/service/log.hpp"
 
 #include "reach/core/errors.hpp"
+#include "reach/service/api_util.hpp"
 #include "reach/db/store.hpp"
 
 namespace reach::service {
@@ -43,13 +44,13 @@ void Logger::log(LogLevel level, const std::string& event, nlohmann::json fields
   if (json_) {
     nlohmann::json j = {{"ts", ts}, {"level", name_of(level)}, {"event", event}};
     for (auto it = fields.begin(); it != fields.end(); ++it) j[it.key()] = it.value();
-    line = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    line = wire_text(j);
   } else {
     line = ts + " " + name_of(level) + " " + event;
     for (auto it = fields.begin(); it != fields.end(); ++it)
       line += " " + it.key() + "=" +
               (it.value().is_string() ? it.value().get<std::string>()
-                                      : it.value().dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+                                      : wire_text(it.value()));
   }
   std::lock_guard lock(mutex_);
   out_ << line << '\n' << std::flush;

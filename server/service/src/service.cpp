@@ -159,24 +159,10 @@ struct Service::Impl {
                                        "role " + p.role + " may not " + r.method + " " + r.path);
         }
         return h(r, p);
-      } catch (const ApiError& e) {
-        return net::error_response(e.status(), e.code(), e.what(), e.field());
-      } catch (const InvalidArgument& e) {
-        return net::error_response(400, "request.invalid_field", e.what(), e.param());
-      } catch (const db::DbError& e) {
-        if (e.code() == "db.constraint") return net::error_response(409, "request.conflict", e.what());
-        log.error("db.error", {{"path", r.path}, {"code", e.code()}, {"error", e.what()}});
-        if (e.code() == "db.unwritable" || e.code() == "db.busy") {
-          auto resp = net::error_response(503, "server.unavailable", "the database cannot be written now (" + e.code() + "); try again");
-          resp.headers.push_back({"Retry-After", "5"});
-          return resp;
-        }
-        return net::error_response(500, "server.internal", "a database error (" + e.code() + "); the detail is in the server's log");
-      } catch (const Error& e) {
-        return net::error_response(500, e.code(), e.what());
       } catch (const std::exception& e) {
-        log.error("server.internal", {{"path", r.path}, {"error", e.what()}});
-        return net::error_response(500, "server.internal", e.what());
+        const WireError w = to_wire(e);
+        if (w.internal) log.error("server.internal", {{"path", r.path}, {"code", w.code}, {"error", e.what()}});
+        return error_response(w);
       }
     };
   }
@@ -695,11 +681,11 @@ void Service::Impl::add_websockets() {
     try {
       const json m = json::parse(text);
       if (!m.is_object() || m.value("type", "") != "ping" || m.size() != 1)
-        reply = {{"type", "error"}, {"code", "ws.not_applicable"}, {"message", "a calibration channel takes only pings"}, {"field", "type"}};
+        reply = error_message("ws.not_applicable", "a calibration channel takes only pings", "type");
     } catch (const json::exception&) {
-      reply = {{"type", "error"}, {"code", "request.malformed_json"}, {"message", "the message is not valid JSON"}, {"field", nullptr}};
+      reply = error_message("request.malformed_json", "the message is not valid JSON", "");
     }
-    c->send(reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), net::Priority::reliable);
+    c->send(wire_text(reply), net::Priority::reliable);
   };
   server->websocket("/ws/calibrations/{id}", cal);
   net::WsRoute exp;
@@ -730,7 +716,7 @@ void Service::Impl::add_websockets() {
   };
   eeg.on_open = [this](const std::shared_ptr<net::WsConnection>& c) {
     if (!stream.connect(c->id())) {
-      c->send(json({{"type", "error"}, {"code", "stream.busy"}, {"message", "another bridge is streaming"}, {"field", nullptr}}).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
+      c->send(wire_text(error_message("stream.busy", "another bridge is streaming", "")),
               net::Priority::reliable);
       c->close(1008, "another bridge is streaming");
       return;
@@ -740,7 +726,7 @@ void Service::Impl::add_websockets() {
   auto answer = [this](const std::shared_ptr<net::WsConnection>& c, const eeg::stream::Status& st) {
     if (!st.ok() && st.code != "stream.busy") sessions->on_stream_error(st.code, st.message);
     if (!st.ok())
-      c->send(json({{"type", "error"}, {"code", st.code}, {"message", st.message}, {"field", nullptr}}).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
+      c->send(wire_text(error_message(st.code, st.message, "")),
               net::Priority::reliable);
   };
   eeg.on_message = [this, answer](const std::shared_ptr<net::WsConnection>& c, const std::string& text) {
@@ -748,7 +734,7 @@ void Service::Impl::add_websockets() {
     answer(c, st);
     if (st.ok()) {
       const auto info = stream.info();
-      c->send(json({{"type", "eeg.ready"}, {"srate_hz", info.srate_hz}, {"n_channels", info.channel_names.size()}}).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
+      c->send(wire_text(json({{"type", "eeg.ready"}, {"srate_hz", info.srate_hz}, {"n_channels", info.channel_names.size()}})),
               net::Priority::reliable);
     }
   };
@@ -805,6 +791,14 @@ void Service::start() {
   sc.limits.allowed_origins = m.config.allowed_origins;
   sc.limits.ws_send_queue = m.config.ws_send_queue;
   sc.limits.ws_idle_timeout_s = m.config.ws_idle_timeout_s;
+  // The network layer's messages join the service's log, at their level.
+  sc.log = [&log = m.log](const std::string& level, const std::string& event, const std::string& message) {
+    const json fields = {{"message", message}};
+    if (level == "error") log.error(event, fields);
+    else if (level == "warning") log.warning(event, fields);
+    else if (level == "debug") log.debug(event, fields);
+    else log.info(event, fields);
+  };
   m.server = std::make_unique<net::Server>(sc);
 
   m.ctx.config = m.config;

@@ -221,7 +221,7 @@ public:
     }
     json msg = state_message(f, runner_->state());
     msg["sent_ms"] = unix_ms();
-    std::string text = msg.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    std::string text = wire_text(msg);
     {
       std::lock_guard lock(mutex_);
       last_state_ = text;
@@ -236,7 +236,7 @@ public:
       if (now - last_arm_pub_ < kMinPublishInterval_s) return;
       last_arm_pub_ = now;
     }
-    const std::string text = arm_message(a).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    const std::string text = wire_text(arm_message(a));
     {
       std::lock_guard lock(mutex_);
       last_arm_ = text;
@@ -341,7 +341,7 @@ public:
     ctx_.log->warning("session.alert", {{"session_id", rec_.id}, {"kind", a.kind}, {"message", a.message}});
   }
 
-  void publish(const json& j, net::Priority p) { ctx_.server->publish(channel_, j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), p); }
+  void publish(const json& j, net::Priority p) { ctx_.server->publish(channel_, wire_text(j), p); }
   double v_cons() const { return v_cons_; }
 
 private:
@@ -742,12 +742,12 @@ std::vector<std::string> SessionManager::greeting(std::int64_t id, const std::st
     h["target_radius_px"] = tp.target_radius_px;
     h["step_s"] = tp.step_s;
     h["state_rate_hz"] = task::SessionConfig{}.state_rate_hz;
-    out.push_back(h.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
-    out.push_back(json({{"type", "session"}, {"state", rec ? rec->state : "aborted"}, {"reason", "the session is not running"}}).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+    out.push_back(wire_text(h));
+    out.push_back(wire_text(json({{"type", "session"}, {"state", rec ? rec->state : "aborted"}, {"reason", "the session is not running"}})));
     return out;
   }
-  out.push_back(live->hello(role).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
-  out.push_back(json({{"type", "session"}, {"state", session_state_text(live->runner().state())}, {"reason", "connected"}}).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+  out.push_back(wire_text(live->hello(role)));
+  out.push_back(wire_text(json({{"type", "session"}, {"state", session_state_text(live->runner().state())}, {"reason", "connected"}})));
   return out;
 }
 
@@ -774,8 +774,7 @@ void SessionManager::on_close(std::int64_t id, const std::shared_ptr<net::WsConn
 
 void SessionManager::on_message(std::int64_t id, const std::shared_ptr<net::WsConnection>& c, const std::string& text) {
   auto send_error = [&](const std::string& code, const std::string& message, const std::string& field) {
-    c->send(json({{"type", "error"}, {"code", code}, {"message", message}, {"field", field.empty() ? json(nullptr) : json(field)}}).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
-            net::Priority::reliable);
+    c->send(wire_text(error_message({400, code, message, field, std::nullopt, false})), net::Priority::reliable);
   };
   json msg;
   try {
@@ -791,7 +790,7 @@ void SessionManager::on_message(std::int64_t id, const std::shared_ptr<net::WsCo
     b.string("type", 1, 32);
     if (type == "ping") {
       b.finish();
-      c->send(json({{"type", "pong"}}).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), net::Priority::reliable);
+      c->send(wire_text(json({{"type", "pong"}})), net::Priority::reliable);
       return;
     }
     if (type != "gaze" && type != "frames" && type != "control")
@@ -838,10 +837,10 @@ void SessionManager::on_message(std::int64_t id, const std::shared_ptr<net::WsCo
       b.finish();
       control(id, action);
     }
-  } catch (const ApiError& e) {
-    send_error(e.code(), e.what(), e.field());
-  } catch (const Error& e) {
-    send_error(e.code(), e.what(), "");
+  } catch (const std::exception& e) {
+    const WireError w = to_wire(e);
+    if (w.internal) ctx_.log->error("server.internal", {{"session_id", id}, {"code", w.code}, {"error", e.what()}});
+    c->send(wire_text(error_message(w)), net::Priority::reliable);
   }
 }
 

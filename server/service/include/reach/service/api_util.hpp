@@ -10,24 +10,43 @@
 
 #include <nlohmann/json.hpp>
 
+#include "reach/core/errors.hpp"
 #include "reach/db/store.hpp"
 #include "reach/net/server.hpp"
 
 namespace reach::service {
 
-// Thrown by handlers; becomes {"error": {"code", "message", "field"}} with status.
-class ApiError : public std::runtime_error {
+// A reach::Error with its HTTP status and the field it is about; thrown by handlers.
+class ApiError : public Error {
 public:
   ApiError(int status, std::string code, const std::string& message, std::string field = "")
-      : std::runtime_error(message), status_(status), code_(std::move(code)), field_(std::move(field)) {}
+      : Error(std::move(code), message), status_(status), field_(std::move(field)) {}
   int status() const { return status_; }
-  const std::string& code() const { return code_; }
   const std::string& field() const { return field_; }
 
 private:
   int status_;
-  std::string code_, field_;
+  std::string field_;
 };
+
+// The one mapping of every error to what goes on the wire, for REST error bodies and WebSocket
+// error messages alike: an ApiError as it says; an InvalidArgument 400 request.invalid_field
+// naming its parameter; a database constraint 409 request.conflict; a database that cannot be
+// written now 503 server.unavailable (retry after 5 s); any other database error, or anything
+// unexpected, 500 server.internal without its detail (log it: `internal` says when to).
+struct WireError {
+  int status = 500;
+  std::string code, message, field;
+  std::optional<int> retry_after_s;
+  bool internal = false;  // a bug or an unexpected failure: the caller logs e.what()
+};
+WireError to_wire(const std::exception& e);
+net::Response error_response(const WireError& w);       // {"error": {...}} with its status
+nlohmann::json error_message(const WireError& w);       // {"type": "error", "code", "message", "field"}
+nlohmann::json error_message(const std::string& code, const std::string& message, const std::string& field = "");
+
+// JSON as it goes on the wire: compact, invalid UTF-8 replaced rather than thrown.
+std::string wire_text(const nlohmann::json& j);
 
 ApiError not_found(const std::string& resource, std::int64_t id);  // 404 <resource>.not_found
 ApiError invalid_field(const std::string& field, const std::string& message);  // 400 request.invalid_field
