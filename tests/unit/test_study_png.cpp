@@ -1,5 +1,6 @@
-// The PNG rendering of the report's figures (issue 8 §2): the canvas's primitives land where the
-// SVG puts them, read back from the written file.
+// The report's figures as cairo draws them: the canvas's primitives land in the PNG where the SVG
+// puts them, read back from the written file with OpenCV's decoder (not the writer's); the SVG
+// document is the same bytes each time.
 #include <filesystem>
 #include <string>
 
@@ -54,6 +55,39 @@ TEST(StudyPng, PrimitivesLandWhereTheSvgPutsThem) {
   // The −90° label runs upwards along x = 8 with its glyphs to the left of it, centred on y = 30.
   EXPECT_GT(dark_in(img, {0, 40, 16, 40}), 20);
   EXPECT_EQ(dark_in(img, {20, 30, 20, 60}), 0);
+}
+
+// "_{…}" sets a subscript: smaller glyphs below the baseline, where "vcons" has no ink, and no
+// braces (the subscripted text ends before the plain one does).
+TEST(StudyPng, SubscriptMarkup_DropsBelowTheBaseline) {
+  reach::testing::TempDir dir("reach_png");
+  Canvas sub(120, 40), plain(120, 40);
+  sub.text(10, 30, "v_{cons}", 20, "start");
+  plain.text(10, 30, "vcons", 20, "start");
+  write_png(sub, (dir / "sub.png").string(), 2.0);
+  write_png(plain, (dir / "plain.png").string(), 2.0);
+  const cv::Mat a = cv::imread((dir / "sub.png").string(), cv::IMREAD_COLOR);
+  const cv::Mat b = cv::imread((dir / "plain.png").string(), cv::IMREAD_COLOR);
+  ASSERT_EQ(a.cols, 240);
+  ASSERT_EQ(b.rows, 80);
+  EXPECT_GT(dark_in(a, {20, 0, 220, 60}), 50);    // both are drawn
+  EXPECT_GT(dark_in(b, {20, 0, 220, 60}), 50);
+  EXPECT_GT(dark_in(a, {20, 63, 220, 8}), 10);    // baseline at y = 60 px
+  EXPECT_EQ(dark_in(b, {20, 63, 220, 8}), 0);
+  EXPECT_EQ(dark_in(a, {115, 0, 125, 80}), 0);
+  EXPECT_GT(dark_in(b, {115, 0, 125, 80}), 10);
+}
+
+TEST(StudyPng, SvgDocument_IsTheSameBytesEachTime) {
+  Canvas c(100, 60);
+  c.rect(10, 10, 20, 10, "#ff0000");
+  c.text(50, 40, "ρ σ α d_{m}", 10);
+  const std::string a = c.str();
+  EXPECT_EQ(a, c.str());
+  EXPECT_NE(a.find("<svg"), std::string::npos);
+  EXPECT_NE(a.find("width=\"100\" height=\"60\" viewBox=\"0 0 100 60\""), std::string::npos) << a.substr(0, 300);
+  EXPECT_NE(a.find("<symbol"), std::string::npos);  // the text as the font's glyph outlines
+  EXPECT_NE(a.find("id=\"surface1\""), std::string::npos);  // numbered per document, not per process
 }
 
 TEST(StudyPng, UnwritablePath_IsStudyIoNamingIt) {

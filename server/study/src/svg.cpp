@@ -16,20 +16,6 @@ std::string fmt(double v, int decimals) {
   return s;
 }
 
-std::string escape(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
-
 Canvas::Canvas(double width, double height) : w_(width), h_(height) {
   rect(0, 0, width, height, "#ffffff");
 }
@@ -37,52 +23,27 @@ Canvas::Canvas(double width, double height) : w_(width), h_(height) {
 void Canvas::line(double x1, double y1, double x2, double y2, const std::string& stroke, double width,
                   const std::string& dash) {
   ops_.push_back(Op{Op::Kind::line, {x1, x2}, {y1, y2}, 0, width, 0, 0, 1, "", stroke, dash, "", ""});
-  body_ << "<line x1=\"" << fmt(x1) << "\" y1=\"" << fmt(y1) << "\" x2=\"" << fmt(x2) << "\" y2=\"" << fmt(y2)
-        << "\" stroke=\"" << stroke << "\" stroke-width=\"" << fmt(width, 1) << "\"";
-  if (!dash.empty()) body_ << " stroke-dasharray=\"" << dash << "\"";
-  body_ << "/>\n";
 }
 
 void Canvas::polyline(const std::vector<double>& xs, const std::vector<double>& ys, const std::string& stroke,
                       double width, const std::string& dash) {
-  ops_.push_back(Op{Op::Kind::polyline, xs, ys, 0, width, 0, 0, 1, "", stroke, dash, "", ""});
-  body_ << "<polyline fill=\"none\" stroke=\"" << stroke << "\" stroke-width=\"" << fmt(width, 1) << "\"";
-  if (!dash.empty()) body_ << " stroke-dasharray=\"" << dash << "\"";
-  body_ << " points=\"";
-  for (std::size_t i = 0; i < std::min(xs.size(), ys.size()); ++i) body_ << (i ? " " : "") << fmt(xs[i]) << "," << fmt(ys[i]);
-  body_ << "\"/>\n";
+  const std::size_t n = std::min(xs.size(), ys.size());
+  ops_.push_back(Op{Op::Kind::polyline, {xs.begin(), xs.begin() + static_cast<std::ptrdiff_t>(n)},
+                    {ys.begin(), ys.begin() + static_cast<std::ptrdiff_t>(n)}, 0, width, 0, 0, 1, "", stroke, dash, "", ""});
 }
 
 void Canvas::rect(double x, double y, double w, double h, const std::string& fill, const std::string& stroke) {
   ops_.push_back(Op{Op::Kind::rect, {x, x + std::max(0.0, w)}, {y, y + std::max(0.0, h)}, 0, 1, 0, 0, 1, fill, stroke, "", "", ""});
-  body_ << "<rect x=\"" << fmt(x) << "\" y=\"" << fmt(y) << "\" width=\"" << fmt(std::max(0.0, w)) << "\" height=\""
-        << fmt(std::max(0.0, h)) << "\" fill=\"" << fill << "\" stroke=\"" << stroke << "\"/>\n";
 }
 
 void Canvas::circle(double cx, double cy, double r, const std::string& fill, const std::string& stroke,
                     double opacity) {
   ops_.push_back(Op{Op::Kind::circle, {cx}, {cy}, r, 1, 0, 0, opacity, fill, stroke, "", "", ""});
-  body_ << "<circle cx=\"" << fmt(cx) << "\" cy=\"" << fmt(cy) << "\" r=\"" << fmt(r) << "\" fill=\"" << fill
-        << "\" stroke=\"" << stroke << "\"";
-  if (opacity < 1) body_ << " fill-opacity=\"" << fmt(opacity) << "\"";
-  body_ << "/>\n";
 }
 
 void Canvas::text(double x, double y, const std::string& s, double size, const std::string& anchor, double rotate,
                   const std::string& fill) {
   ops_.push_back(Op{Op::Kind::text, {x}, {y}, 0, 1, size, rotate, 1, fill, "", "", s, anchor});
-  body_ << "<text x=\"" << fmt(x) << "\" y=\"" << fmt(y) << "\" font-size=\"" << fmt(size, 1)
-        << "\" font-family=\"sans-serif\" text-anchor=\"" << anchor << "\" fill=\"" << fill << "\"";
-  if (rotate != 0) body_ << " transform=\"rotate(" << fmt(rotate, 1) << " " << fmt(x) << " " << fmt(y) << ")\"";
-  body_ << ">" << escape(s) << "</text>\n";
-}
-
-std::string Canvas::str() const {
-  std::ostringstream out;
-  out << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << fmt(w_, 0) << "\" height=\"" << fmt(h_, 0)
-      << "\" viewBox=\"0 0 " << fmt(w_, 0) << " " << fmt(h_, 0) << "\">\n"
-      << body_.str() << "</svg>\n";
-  return out.str();
 }
 
 double Axes::px(double x) const { return left + (x - x_min) / (x_max - x_min) * width; }

@@ -181,7 +181,7 @@ svg::Canvas histogram_figure(const SweepResult& r) {
     c.line(x, y, x + 20, y, series[s].colour, 2, series[s].dash);
     c.text(x + 24, y + 4, series[s].label, 11, "start");
   }
-  c.text(c.width() / 2, 22, "d of the calibration windows and of the online steps (grey: mean d_m)", 13);
+  c.text(c.width() / 2, 22, "d of the calibration windows and of the online steps (grey: mean d_{m})", 13);
   return c;
 }
 

@@ -1,16 +1,28 @@
 #pragma once
-// A small SVG writer for the report's figures: a canvas of primitives and axes that map data to
-// pixels. Numbers are printed with fixed precision so the same data give the same bytes.
-#include <sstream>
+// The report's figures: a canvas of primitives and axes that map data to pixels, written as SVG
+// and as PNG by cairo.
+//
+// The canvas keeps the interface the figure code of report and sweep is written against (colours
+// "#rgb", SVG dash lists, text anchors) and records its primitives as plain values, a display
+// list; src/render.cpp plays that list onto a cairo context twice, onto cairo's SVG surface
+// (str()) and onto an image surface at `scale` pixels per canvas px (write_png). Both outputs
+// come from the same cairo paths and the same font, so the PNG is the SVG rasterised. A display
+// list rather than a cairo recording surface: cairo's SVG backend emits a recorded source as a
+// nested group referenced with <use>, where drawing directly gives one flat document, and a list
+// of values needs no cairo object alive inside the canvas (it copies, moves and is built without
+// touching cairo). Text is set in the "sans-serif" face fontconfig resolves (DejaVu Sans on
+// Debian: fontconfig-config depends on fonts-dejavu-core), so σ, ρ, α, −, × and the like are
+// drawn as themselves, and "_{…}" in a text sets what the braces hold as a subscript (v_{cons}).
+// The same display list gives the same bytes: cairo prints its numbers from the same doubles,
+// and the one global counter in cairo's SVG output (its surface ids) is renumbered per document.
 #include <string>
 #include <vector>
 
 namespace reach::study::svg {
 
 std::string fmt(double v, int decimals = 2);   // fixed notation, "-0" printed as "0"
-std::string escape(const std::string& text);   // & < > "
 
-// One drawing primitive, kept so that a canvas can be rendered to a raster image as well.
+// One drawing primitive of a canvas.
 struct Op {
   enum class Kind { line, polyline, rect, circle, text };
   Kind kind = Kind::line;
@@ -31,23 +43,24 @@ public:
   void rect(double x, double y, double w, double h, const std::string& fill, const std::string& stroke = "none");
   void circle(double cx, double cy, double r, const std::string& fill, const std::string& stroke = "none",
               double opacity = 1);
-  // anchor: "start" | "middle" | "end"; rotate: degrees about (x, y)
+  // anchor: "start" | "middle" | "end"; rotate: degrees about (x, y); (x, y) on the baseline.
   void text(double x, double y, const std::string& s, double size = 12, const std::string& anchor = "middle",
             double rotate = 0, const std::string& fill = "#000");
-  std::string str() const;  // the whole document
+  // The whole SVG document (cairo's SVG surface; text as glyph outlines of the font).
+  // Throws Error("study.figure") when cairo fails.
+  std::string str() const;
   double width() const { return w_; }
   double height() const { return h_; }
   const std::vector<Op>& ops() const { return ops_; }
 
 private:
   double w_, h_;
-  std::ostringstream body_;
   std::vector<Op> ops_;
 };
 
-// The canvas rendered with OpenCV (anti-aliased, `scale` pixels per canvas px) and written as
-// PNG. Text is drawn in a Hershey font, which has no Greek or typographic characters: σ ρ α d_m
-// and the like are spelt in ASCII. Throws Error("study.io") when the file cannot be written.
+// The canvas rendered by cairo (anti-aliased, `scale` pixels per canvas px, scale in (0, 8]) and
+// written as an 8-bit RGB PNG by cairo's PNG writer. Throws Error("study.io") naming the path when
+// the file cannot be written.
 void write_png(const Canvas& canvas, const std::string& path, double scale = 2.0);
 
 // A plotting area at (left, top, width, height) px of a canvas over the data box
