@@ -4,6 +4,7 @@
 #include <chrono>
 #include <fstream>
 #include <future>
+#include <mutex>
 #include <random>
 #include <set>
 #include <thread>
@@ -305,6 +306,32 @@ TEST(NetHttp, HandlerExceptions_MapToErrorBodies) {
   auto h = http(s.port(), "GET", "/handled");
   EXPECT_EQ(h.status, 409);
   EXPECT_EQ(error_code(h.body), "session.running");
+}
+
+// The server's own messages go to ServerConfig::log with a level and an event name. A
+// reach::Error is the handler's answer, not a failure, and clients that come and go normally
+// are not worth a line.
+TEST(NetHttp, LogSink_GetsHandlerFailuresOnly) {
+  std::mutex mu;
+  std::vector<std::vector<std::string>> logged;
+  auto cfg = local_config();
+  cfg.log = [&](const std::string& level, const std::string& event, const std::string& message) {
+    std::lock_guard lk(mu);
+    logged.push_back({level, event, message});
+  };
+  Server s(cfg);
+  s.route("GET", "/std", [](const Request&) -> Response { throw std::runtime_error("boom"); });
+  s.route("GET", "/error", [](const Request&) -> Response { throw reach::Error("db.busy", "database is busy"); });
+  s.route("GET", "/ok", [](const Request&) { return json_response({{"ok", true}}); });
+  s.start();
+  EXPECT_EQ(http(s.port(), "GET", "/ok").status, 200);
+  EXPECT_EQ(http(s.port(), "GET", "/error").status, 500);
+  EXPECT_EQ(http(s.port(), "GET", "/std").status, 500);
+  EXPECT_EQ(http(s.port(), "GET", "/missing").status, 404);
+  s.stop();
+  std::lock_guard lk(mu);
+  ASSERT_EQ(logged.size(), 1u);
+  EXPECT_EQ(logged[0], (std::vector<std::string>{"error", "net.handler_failed", "boom"}));
 }
 
 TEST(NetHttp, BindFailure_NamesTheAddress) {

@@ -193,6 +193,35 @@ TEST(NetWs, MessageOverLimit_ClosesWith1009) {
   EXPECT_TRUE(wait_for([&] { return s.channel_size("session/1") == 0; }));
 }
 
+// A message handler that throws, and a client breaking the protocol, reach ServerConfig::log.
+TEST(NetWs, LogSink_GetsHandlerFailuresAndProtocolErrors) {
+  std::mutex mu;
+  std::vector<std::vector<std::string>> logged;
+  auto cfg = local_config();
+  cfg.limits.ws_max_message_bytes = 1024;
+  cfg.log = [&](const std::string& level, const std::string& event, const std::string& message) {
+    std::lock_guard lk(mu);
+    logged.push_back({level, event, message});
+  };
+  Server s(cfg);
+  s.websocket("/ws/session/{id}", session_route([](auto&, const std::string& t) {
+    if (t == "throw") throw std::runtime_error("bad message");
+  }));
+  s.start();
+  auto c = WsClient::connect(s.port(), "/ws/session/1?role=viewer");
+  ASSERT_TRUE(c.accepted());
+  c.send("throw");
+  ASSERT_TRUE(wait_for([&] { std::lock_guard lk(mu); return logged.size() == 1; }));
+  c.send(std::string(2048, 'a'));
+  EXPECT_EQ(c.receive(), std::nullopt);
+  EXPECT_EQ(c.close_code(), 1009);
+  ASSERT_TRUE(wait_for([&] { std::lock_guard lk(mu); return logged.size() == 2; }));
+  std::lock_guard lk(mu);
+  EXPECT_EQ(logged[0], (std::vector<std::string>{"error", "net.on_message_failed", "bad message"}));
+  EXPECT_EQ(logged[1][0], "warning");
+  EXPECT_EQ(logged[1][1], "net.ws_read_failed");
+}
+
 TEST(NetWs, BinaryFrame_ClosesWith1003) {
   Server s(local_config());
   s.websocket("/ws/session/{id}", session_route());

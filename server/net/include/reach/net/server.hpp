@@ -121,6 +121,12 @@ struct ServerConfig {
   int n_io_threads = 1;
   int n_worker_threads = 2;
   ServerLimits limits;
+  // Where the server's own messages go: I/O errors other than a peer leaving (level
+  // "warning"), handlers that threw something other than a reach::Error, failed accepts and
+  // uploads (level "error"). event names what failed ("net.handler_failed",
+  // "net.ws_read_failed", ...). Called from I/O and worker threads at once, so it must be
+  // thread-safe; what it throws is ignored. Empty: one line on stderr per message.
+  std::function<void(const std::string& level, const std::string& event, const std::string& message)> log;
 };
 
 struct ServerStats {
