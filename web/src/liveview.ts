@@ -7,7 +7,7 @@ import { errorText } from "./api";
 import { ArmView } from "./arm3d";
 import { fmt, h } from "./dom";
 import { LiveSocket, type LinkStatus } from "./live";
-import { Plot } from "./plot";
+import { type Chart, lineChart } from "./charts";
 import {
   DEFAULT_BOARD, TERMINAL_STATES, WORKSPACE_H, WORKSPACE_W, type AlertMsg, type HelloMsg, type ServerMessage,
   type Session, type SessionAction, type SessionState, type StateMsg, type StepMsg, type TrialMsg, type Vec2,
@@ -40,8 +40,8 @@ export class LiveView {
   private alerts: AlertMsg[] = [];
   private trialRows: TrialMsg[] = [];
   private wsCanvas: HTMLCanvasElement;
-  private speedPlot: Plot;
-  private velPlot: Plot;
+  private speedPlot: Chart;
+  private velPlot: Chart;
   private statusBox: HTMLElement;
   private stateBadge: HTMLElement;
   private linkBadge: HTMLElement;
@@ -67,8 +67,14 @@ export class LiveView {
     this.wsCanvas.height = WORKSPACE_H * WS_SCALE * dpr;
     this.wsCanvas.style.width = `${WORKSPACE_W * WS_SCALE}px`;
     this.wsCanvas.style.height = `${WORKSPACE_H * WS_SCALE}px`;
-    this.speedPlot = new Plot({ title: "Speed", xLabel: "trial time (s)", yLabel: "px/s", width: 530, height: 190, yMin: 0, yMax: 40, hLines: [{ y: V_LOW, color: "#aaa", label: "v_l" }, { y: V_HIGH, color: "#aaa", label: "v_h" }] });
-    this.velPlot = new Plot({ title: "Velocity components", xLabel: "trial time (s)", yLabel: "px/s", width: 530, height: 190 });
+    this.speedPlot = lineChart(
+      { title: "Speed", xLabel: "trial time (s)", yLabel: "px/s", width: 530, height: 170, y: [0, 40], hLines: [{ at: V_LOW, color: "#999", label: "v_l" }, { at: V_HIGH, color: "#999", label: "v_h" }] },
+      [{ label: "speed", color: "#2f6fd0" }],
+    );
+    this.velPlot = lineChart({ title: "Velocity components", xLabel: "trial time (s)", yLabel: "px/s", width: 530, height: 170 }, [
+      { label: "vx", color: "#d0502f" },
+      { label: "vy", color: "#2fa04f" },
+    ]);
     this.statusBox = h("div.status-grid", { "data-testid": "live-status" });
     this.stateBadge = h("span.badge", { "data-testid": "session-state" }, "…");
     this.linkBadge = h("span.badge.link", { "data-testid": "link-status" }, "connecting");
@@ -94,7 +100,7 @@ export class LiveView {
         {},
         h("div.panel", {}, h("h3", {}, "Workspace"), this.wsCanvas, h("div.small", {}, "cursor ", this.cursorText)),
         h("div.panel.arm-panel", {}, h("h3", {}, "Robot arm (UR5)"), this.arm.el, this.armText),
-        h("div.panel.plot-stack", {}, this.speedPlot.canvas, this.velPlot.canvas),
+        h("div.panel.plot-stack", {}, this.speedPlot.el, this.velPlot.el),
         h("div.panel", {}, h("h3", {}, "Decoder"), this.statusBox, h("h3", {}, "Alerts"), this.alertsBox),
       ),
       h(
@@ -293,13 +299,8 @@ export class LiveView {
     if (this.dirty.plots) {
       this.dirty.plots = false;
       const t = this.steps.map((s) => s.t);
-      this.speedPlot.series = [{ label: "speed", color: "#2f6fd0", xs: t, ys: this.steps.map((s) => s.speed) }];
-      this.speedPlot.draw();
-      this.velPlot.series = [
-        { label: "vx", color: "#d0502f", xs: t, ys: this.steps.map((s) => s.velocity[0]) },
-        { label: "vy", color: "#2fa04f", xs: t, ys: this.steps.map((s) => s.velocity[1]) },
-      ];
-      this.velPlot.draw();
+      this.speedPlot.setData([t, this.steps.map((s) => s.speed)]);
+      this.velPlot.setData([t, this.steps.map((s) => s.velocity[0]), this.steps.map((s) => s.velocity[1])]);
     }
     if (this.dirty.text) {
       this.dirty.text = false;
@@ -364,6 +365,8 @@ export class LiveView {
     cancelAnimationFrame(this.raf);
     this.socket.close();
     this.arm.dispose();
+    this.speedPlot.destroy();
+    this.velPlot.destroy();
     this.el.remove();
     if (window.__reachLive === this.probe) delete window.__reachLive;
   }

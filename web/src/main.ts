@@ -1,7 +1,7 @@
 // Entry point: one bundle, three pages chosen by the path (the server serves index.html for
 // these extension-less routes).
 import "./style.css";
-import { consolePage } from "./console";
+import { consolePage } from "./console/shell";
 import { stimulusPage } from "./stimulus";
 import { supervisorPage } from "./supervisor";
 
