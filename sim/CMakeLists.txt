@@ -12,6 +12,9 @@ add_library(reach_sim
   src/robot_arm.cpp
   src/robot_factory.cpp
   src/sim_arm.cpp
+  src/sim_control.cpp
+  src/sim_world.cpp
+  src/joint_motor.cpp
   src/ur_script_arm.cpp)
 target_include_directories(reach_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(reach_sim PUBLIC reach_core Eigen3::Eigen PRIVATE PkgConfig::BULLET PkgConfig::URDFDOM)

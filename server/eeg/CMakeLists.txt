@@ -2,10 +2,23 @@ add_library(reach_eeg
   src/recording.cpp
   src/exo_dataset.cpp
   src/biosig_reader.cpp
+  src/biosig_fixed_header.cpp
+  src/biosig_precheck.cpp
+  src/biosig_events.cpp
   src/biosig_writer.cpp
+  src/biosig_layout.cpp
+  src/biosig_output.cpp
+  src/biosig_write_gdf.cpp
+  src/biosig_write_edf.cpp
   src/mat_reader.cpp
   src/source.cpp
   src/virtual_subject.cpp
+  src/subject_rng.cpp
+  src/subject_display.cpp
+  src/subject_params.cpp
+  src/subject_ssvep.cpp
+  src/subject_background.cpp
+  src/gaze_policy.cpp
   src/file_replay.cpp
   src/eeg_stream.cpp
   src/network_input.cpp

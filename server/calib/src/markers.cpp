@@ -19,22 +19,8 @@ struct Onset {
   int stimulus = 0;
 };
 
-}  // namespace
-
-std::string Marker::text() const { return code ? "code " + std::to_string(*code) : "label '" + label + "'"; }
-
-ProtocolMarkers server_markers(int n_stimuli) {
-  ProtocolMarkers m;
-  for (int s = 0; s < n_stimuli; ++s) {
-    m.cue.push_back({kCueEventBase + s, ""});
-    m.flicker.push_back({kFlickerEventBase + s, ""});
-  }
-  return m;
-}
-
-CalibrationRecording recording_from_markers(eeg::Recording recording, const ProtocolMarkers& markers, int n_stimuli) {
-  const double fs = recording.srate_hz;
-  if (!(fs > 0)) throw MarkerError("source.recording_id", "the recording has no sampling rate");
+// The marker lists must name every stimulus's flicker and one cue, or one per stimulus.
+void check_marker_lists(const ProtocolMarkers& markers, int n_stimuli) {
   if (static_cast<int>(markers.flicker.size()) != n_stimuli)
     throw MarkerError("events.flicker", "the protocol has " + std::to_string(n_stimuli) + " stimuli; " +
                                             std::to_string(markers.flicker.size()) + " flicker markers were given");
@@ -42,7 +28,10 @@ CalibrationRecording recording_from_markers(eeg::Recording recording, const Prot
     throw MarkerError("events.cue", "give one cue marker, or one per stimulus (" + std::to_string(n_stimuli) + ")");
   if (!(markers.flicker_s > 0 && markers.latency_s >= 0))
     throw MarkerError("events.flicker_s", "the flicker length must be > 0 s");
-  eeg::sort_events(recording);
+}
+
+// Every marker must occur in the recording's events.
+void check_markers_occur(const eeg::Recording& recording, const ProtocolMarkers& markers, int n_stimuli) {
   const auto& events = recording.events;
   auto occurs = [&](const Marker& m) { return std::any_of(events.begin(), events.end(), [&](const auto& e) { return m.matches(e); }); };
   for (int s = 0; s < n_stimuli; ++s)
@@ -56,10 +45,18 @@ CalibrationRecording recording_from_markers(eeg::Recording recording, const Prot
       throw MarkerError(markers.cue.size() == 1 ? "events.cue" : "events.cue." + std::to_string(k),
                         "the cue marker (" + markers.cue[k].text() + ") occurs nowhere in " +
                             recording.source.filename().string());
+}
 
-  // Walk the events in time: a cue opens a trial, the next flicker onset closes it.
+// The flicker onsets, each with the cue before it.
+struct CuedOnsets {
   std::vector<Onset> flickers;
-  std::vector<std::int64_t> cues;
+  std::vector<std::int64_t> cues;  // one per flicker onset
+};
+
+// Walks the events in time: a cue opens a trial, the next flicker onset closes it.
+CuedOnsets cued_onsets(const std::vector<eeg::Event>& events, const ProtocolMarkers& markers, int n_stimuli,
+                       double fs) {
+  CuedOnsets w;
   std::optional<std::int64_t> cue_sample;
   int cue_stimulus = -1;
   for (const auto& e : events) {
@@ -77,11 +74,37 @@ CalibrationRecording recording_from_markers(eeg::Recording recording, const Prot
         throw MarkerError("events.cue", "the cue at " + at_time(*cue_sample, fs) + " names stimulus " +
                                             std::to_string(cue_stimulus) + " but stimulus " + std::to_string(s) +
                                             " flickers after it");
-      flickers.push_back({e.sample, e.duration_samples > 0 ? e.duration_samples : std::lround(markers.flicker_s * fs), s});
-      cues.push_back(*cue_sample);
+      w.flickers.push_back({e.sample, e.duration_samples > 0 ? e.duration_samples : std::lround(markers.flicker_s * fs), s});
+      w.cues.push_back(*cue_sample);
       cue_sample.reset();
     }
   }
+  return w;
+}
+
+}  // namespace
+
+std::string Marker::text() const { return code ? "code " + std::to_string(*code) : "label '" + label + "'"; }
+
+ProtocolMarkers server_markers(int n_stimuli) {
+  ProtocolMarkers m;
+  for (int s = 0; s < n_stimuli; ++s) {
+    m.cue.push_back({kCueEventBase + s, ""});
+    m.flicker.push_back({kFlickerEventBase + s, ""});
+  }
+  return m;
+}
+
+CalibrationRecording recording_from_markers(eeg::Recording recording, const ProtocolMarkers& markers, int n_stimuli) {
+  const double fs = recording.srate_hz;
+  if (!(fs > 0)) throw MarkerError("source.recording_id", "the recording has no sampling rate");
+  check_marker_lists(markers, n_stimuli);
+  eeg::sort_events(recording);
+  check_markers_occur(recording, markers, n_stimuli);
+
+  const CuedOnsets w = cued_onsets(recording.events, markers, n_stimuli, fs);
+  const std::vector<Onset>& flickers = w.flickers;
+  const std::vector<std::int64_t>& cues = w.cues;
   const auto n = static_cast<int>(flickers.size());
   if (n < 2 * n_stimuli || n % n_stimuli != 0)
     throw MarkerError("events", "the protocol is blocks of " + std::to_string(n_stimuli) +

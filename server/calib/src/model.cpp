@@ -157,7 +157,7 @@ CalibrationModel model_from_json(const json& j) {
     m.decoder.bandpass_high_hz = d.at("bandpass").at("high_hz").get<double>();
     m.decoder.notch_hz = d.at("notch").at("hz").get<double>();
     m.decoder.notch_q = d.at("notch").at("q").get<double>();
-    // Models written before the causal default was chosen were trained on zero-phase epochs.
+    // A model file without epoch_filter holds a model trained on zero-phase epochs.
     m.decoder.epoch_filter = core::epoch_filter_from_string(d.value("epoch_filter", std::string("zero_phase")));
     m.decoder.lead_s = d.value("lead_s", 0.0);
     m.channel_names = d.at("channel_names").get<std::vector<std::string>>();

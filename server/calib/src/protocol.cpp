@@ -91,6 +91,53 @@ std::vector<eeg::ScriptedGaze::Segment> gaze_schedule(const std::vector<Schedule
   return g;
 }
 
+namespace {
+
+// A phase change of the protocol: at t, the phase starts (trial: its index, -1 for none).
+struct Mark {
+  double t;
+  Phase phase;
+  int trial;
+};
+
+// The phase changes of a schedule in time order.
+std::vector<Mark> phase_marks(const std::vector<ScheduledTrial>& trials) {
+  std::vector<Mark> marks{{0.0, Phase::lead_in, -1}};
+  for (std::size_t i = 0; i < trials.size(); ++i) {
+    const auto& t = trials[i];
+    marks.push_back({t.cue_s, Phase::cue, static_cast<int>(i)});
+    marks.push_back({t.flicker_s, Phase::flicker, static_cast<int>(i)});
+    const bool block_ends = i + 1 == trials.size() || trials[i + 1].block != t.block;
+    if (block_ends) marks.push_back({t.end_s, Phase::rest, static_cast<int>(i)});
+  }
+  return marks;
+}
+
+// A chunk must have the source's channels and continue the recording at sample `expected`.
+void check_chunk(const eeg::Chunk& c, const std::string& source, Eigen::Index n_ch, std::int64_t expected) {
+  if (c.data.rows() != n_ch)
+    throw DataError("bad_shape", "calibration: source '" + source + "' sent " + std::to_string(c.data.rows()) +
+                                     " channels, its info says " + std::to_string(n_ch));
+  if (c.first_sample != expected)
+    throw DataError("gap", "calibration: source '" + source + "' jumped from sample " +
+                               std::to_string(expected) + " to " + std::to_string(c.first_sample) +
+                               "; calibration data must be contiguous");
+}
+
+// The protocol's markers, the same the progress events give (protocol_marker).
+void append_protocol_markers(const std::vector<Mark>& marks, const std::vector<ScheduledTrial>& trials,
+                             const ProtocolParams& params, double fs, std::vector<eeg::Event>& events) {
+  for (const auto& m : marks) {
+    ProgressEvent e;
+    e.phase = m.phase;
+    e.t_s = m.t;
+    if (m.trial >= 0) e.stimulus = trials[static_cast<std::size_t>(m.trial)].stimulus;
+    if (auto ev = protocol_marker(e, params, fs)) events.push_back(*ev);
+  }
+}
+
+}  // namespace
+
 CalibrationRecording record_calibration(eeg::Source& source, eeg::Clock& clock, const ProtocolParams& params,
                                         const std::function<void(const ProgressEvent&)>& progress,
                                         const RecordLimits& limits) {
@@ -103,16 +150,7 @@ CalibrationRecording record_calibration(eeg::Source& source, eeg::Clock& clock, 
   const auto n_total = static_cast<std::int64_t>(std::ceil(schedule_duration_s(params) * fs));
   const auto n_ch = static_cast<Eigen::Index>(info.channel_names.size());
 
-  // Phase changes in time order.
-  struct Mark { double t; Phase phase; int trial; };
-  std::vector<Mark> marks{{0.0, Phase::lead_in, -1}};
-  for (std::size_t i = 0; i < rec.trials.size(); ++i) {
-    const auto& t = rec.trials[i];
-    marks.push_back({t.cue_s, Phase::cue, static_cast<int>(i)});
-    marks.push_back({t.flicker_s, Phase::flicker, static_cast<int>(i)});
-    const bool block_ends = i + 1 == rec.trials.size() || rec.trials[i + 1].block != t.block;
-    if (block_ends) marks.push_back({t.end_s, Phase::rest, static_cast<int>(i)});
-  }
+  const std::vector<Mark> marks = phase_marks(rec.trials);
   std::size_t next_mark = 0;
   auto emit_until = [&](double t_s) {
     for (; next_mark < marks.size() && marks[next_mark].t <= t_s; ++next_mark) {
@@ -148,14 +186,8 @@ CalibrationRecording record_calibration(eeg::Source& source, eeg::Clock& clock, 
       clock.sleep_until(clock.now_s() + limits.poll_s);
       continue;
     }
-    if (c->data.rows() != n_ch)
-      throw DataError("bad_shape", "calibration: source '" + info.name + "' sent " + std::to_string(c->data.rows()) +
-                                       " channels, its info says " + std::to_string(n_ch));
     if (first < 0) first = c->first_sample;
-    if (c->first_sample != first + got)
-      throw DataError("gap", "calibration: source '" + info.name + "' jumped from sample " +
-                                 std::to_string(first + got) + " to " + std::to_string(c->first_sample) +
-                                 "; calibration data must be contiguous");
+    check_chunk(*c, info.name, n_ch, first + got);
     const std::int64_t n = std::min(c->n_samples(), n_total - got);
     data.middleCols(got, n) = c->data.leftCols(n).cast<double>();
     for (auto ev : c->events) {
@@ -168,14 +200,7 @@ CalibrationRecording record_calibration(eeg::Source& source, eeg::Clock& clock, 
   }
   if (!data.allFinite())
     throw DataError("non_finite", "calibration: source '" + info.name + "' sent NaN or infinite samples");
-  // The protocol's markers, the same the progress events give (protocol_marker).
-  for (const auto& m : marks) {
-    ProgressEvent e;
-    e.phase = m.phase;
-    e.t_s = m.t;
-    if (m.trial >= 0) e.stimulus = rec.trials[static_cast<std::size_t>(m.trial)].stimulus;
-    if (auto ev = protocol_marker(e, params, fs)) events.push_back(*ev);
-  }
+  append_protocol_markers(marks, rec.trials, params, fs, events);
   rec.recording.srate_hz = fs;
   rec.recording.channel_names = info.channel_names;
   rec.recording.data = std::move(data);
@@ -231,7 +256,8 @@ CalibrationRecording load_recording(const std::filesystem::path& path) {
 TrainResult train_from_recording(const CalibrationRecording& rec, TrainParams params) {
   const double fs = rec.recording.srate_hz;
   // A causal filter is warmed up on the cue before each flicker, as the online decoder's filter
-  // has been running long before any decision; zero-phase epochs are cut at onset (method.md §3).
+  // has been running long before any decision; zero-phase epochs are cut at onset, as offline
+  // filtering pads their edges itself.
   params.features.lead_s = params.features.epoch_filter == core::EpochFilter::causal ? rec.params.cue_s : 0.0;
   const auto lead = static_cast<Eigen::Index>(std::lround(params.features.lead_s * fs));
   const auto n = lead + static_cast<Eigen::Index>(std::lround((rec.params.flicker_s + rec.params.latency_s) * fs));

@@ -75,8 +75,11 @@ std::string training_data_digest(const std::vector<Eigen::MatrixXd>& trials, con
   return std::string("fnv1a64w:") + buf;
 }
 
-TrainResult train(const std::vector<Eigen::MatrixXd>& trials, const std::vector<int>& stimulus_indices,
-                  const std::vector<int>& blocks, const TrainParams& params) {
+namespace {
+
+// What train() needs of its input before any work.
+void check_train_inputs(const std::vector<Eigen::MatrixXd>& trials, const std::vector<int>& blocks,
+                        const TrainParams& params) {
   if (trials.empty()) throw InvalidArgument("trials", "empty", "the calibration trials (4 blocks × 8 stimuli)");
   if (blocks.size() != trials.size())
     throw InvalidArgument("blocks.size", std::to_string(blocks.size()), "one per trial (" + std::to_string(trials.size()) + ")");
@@ -88,6 +91,45 @@ TrainResult train(const std::vector<Eigen::MatrixXd>& trials, const std::vector<
     if (static_cast<std::size_t>(trials[t].rows()) != params.channel_names.size())
       throw InvalidArgument("trials[" + std::to_string(t) + "].n_channels", std::to_string(trials[t].rows()),
                             std::to_string(params.channel_names.size()) + " (one row per channel name)");
+}
+
+// The report the operator sees: CCA accuracy per block, the grid's choice and the features.
+TrainReport make_report(const core::FeatureSet& fs, const Eigen::MatrixXd& features, const std::vector<bool>& is_high,
+                        int n_high, const core::GridResult& grid, const CalibrationModel& m) {
+  TrainReport rep;
+  std::map<int, std::pair<int, int>> per_block;  // block → (correct, total)
+  int correct = 0;
+  for (const auto& w : fs.windows) {
+    auto& [c, n] = per_block[w.block];
+    c += w.correct();
+    ++n;
+    correct += w.correct();
+  }
+  for (const auto& [b, cn] : per_block)
+    rep.cca_accuracy_per_block.push_back({b, static_cast<double>(cn.first) / cn.second, cn.second});
+  rep.cca_accuracy = static_cast<double>(correct) / static_cast<double>(fs.windows.size());
+  rep.brightness_accuracy = grid.accuracy;
+  rep.n_components = grid.n_components;
+  rep.sigma = grid.sigma;
+  rep.d_m = m.d_m;
+  rep.v_cons_px_s = m.v_cons_px_s;
+  rep.grid = grid.cells;
+  rep.features_high.resize(n_high, 2);
+  rep.features_low.resize(features.rows() - n_high, 2);
+  for (Eigen::Index i = 0, h = 0, l = 0; i < features.rows(); ++i) {
+    if (is_high[static_cast<std::size_t>(i)]) rep.features_high.row(h++) = features.row(i);
+    else rep.features_low.row(l++) = features.row(i);
+  }
+  rep.n_windows = m.provenance.n_windows;
+  rep.n_feature_windows = m.provenance.n_feature_windows;
+  return rep;
+}
+
+}  // namespace
+
+TrainResult train(const std::vector<Eigen::MatrixXd>& trials, const std::vector<int>& stimulus_indices,
+                  const std::vector<int>& blocks, const TrainParams& params) {
+  check_train_inputs(trials, blocks, params);
   // Constructing the speed function checks the speed range before any work.
   const core::SpeedFunction range_check(0.0, params.v_low_px_s, params.v_high_px_s);
   (void)range_check;
@@ -133,32 +175,7 @@ TrainResult train(const std::vector<Eigen::MatrixXd>& trials, const std::vector<
   m.provenance.n_windows = static_cast<int>(fs.windows.size());
   m.provenance.n_feature_windows = static_cast<int>(features.rows());
 
-  TrainReport& rep = r.report;
-  std::map<int, std::pair<int, int>> per_block;  // block → (correct, total)
-  int correct = 0;
-  for (const auto& w : fs.windows) {
-    auto& [c, n] = per_block[w.block];
-    c += w.correct();
-    ++n;
-    correct += w.correct();
-  }
-  for (const auto& [b, cn] : per_block)
-    rep.cca_accuracy_per_block.push_back({b, static_cast<double>(cn.first) / cn.second, cn.second});
-  rep.cca_accuracy = static_cast<double>(correct) / static_cast<double>(fs.windows.size());
-  rep.brightness_accuracy = grid.accuracy;
-  rep.n_components = grid.n_components;
-  rep.sigma = grid.sigma;
-  rep.d_m = m.d_m;
-  rep.v_cons_px_s = m.v_cons_px_s;
-  rep.grid = grid.cells;
-  rep.features_high.resize(n_high, 2);
-  rep.features_low.resize(features.rows() - n_high, 2);
-  for (Eigen::Index i = 0, h = 0, l = 0; i < features.rows(); ++i) {
-    if (is_high[static_cast<std::size_t>(i)]) rep.features_high.row(h++) = features.row(i);
-    else rep.features_low.row(l++) = features.row(i);
-  }
-  rep.n_windows = m.provenance.n_windows;
-  rep.n_feature_windows = m.provenance.n_feature_windows;
+  r.report = make_report(fs, features, is_high, n_high, grid, m);
   return r;
 }
 

@@ -216,8 +216,11 @@ int windows_per_trial(int n_samples, const FeatureParams& p) {
   return count;
 }
 
-FeatureSet extract_features(const std::vector<Eigen::MatrixXd>& trials, const std::vector<int>& stimulus_indices,
-                            const std::vector<int>& blocks, const FeatureParams& p) {
+namespace {
+
+// The trials and parameters extract_features can use; returns the trials' channel count.
+Eigen::Index check_feature_inputs(const std::vector<Eigen::MatrixXd>& trials, const std::vector<int>& stimulus_indices,
+                                  const std::vector<int>& blocks, const FeatureParams& p) {
   if (trials.empty()) throw InvalidArgument("trials", "empty", "at least one calibration trial");
   if (stimulus_indices.size() != trials.size())
     throw InvalidArgument("stimulus_indices.size", std::to_string(stimulus_indices.size()),
@@ -251,6 +254,14 @@ FeatureSet extract_features(const std::vector<Eigen::MatrixXd>& trials, const st
                                 detail::to_text(p.lead_s) + " s lead and the " + detail::to_text(p.latency_s) +
                                 " s latency");
   }
+  return n_channels;
+}
+
+}  // namespace
+
+FeatureSet extract_features(const std::vector<Eigen::MatrixXd>& trials, const std::vector<int>& stimulus_indices,
+                            const std::vector<int>& blocks, const FeatureParams& p) {
+  const Eigen::Index n_channels = check_feature_inputs(trials, stimulus_indices, blocks, p);
   // The same filter design (and checks) as the online path.
   const Sos sos = online_preprocessing(online_params(p, static_cast<int>(n_channels)));
   const auto win_n = static_cast<Eigen::Index>(std::lround(p.window_s * p.srate_hz));

@@ -210,8 +210,8 @@ std::vector<int> kmeans_labels(const Eigen::MatrixXd& x, int k, int max_iter, Po
 // The brightness features are 2-D and the calibration grid fits hundreds of small mixtures, so
 // this path does the same arithmetic as the general one with closed-form 2×2 algebra and
 // buffers allocated once per fit() (reused across starts and iterations). The vectorised
-// Eigen passes (exp, log, the k-means++ sums) are kept as they were, so only the M-step sums
-// change evaluation order against the general path.
+// Eigen passes (exp, log, the k-means++ sums) are the general path's, so only the M-step sums
+// differ from it in evaluation order.
 
 struct Component2 {
   double w = 0.0, mu0 = 0.0, mu1 = 0.0;  // weight, mean
@@ -445,6 +445,74 @@ void check_finite(const Eigen::MatrixXd& x, const char* name) {
                               "finite features");
 }
 
+// fit()'s input: enough samples for K full covariances, spanning every dimension.
+void check_fit_input(const Eigen::MatrixXd& x, int k) {
+  const Eigen::Index n = x.rows(), d = x.cols();
+  const Eigen::Index need = static_cast<Eigen::Index>(k) * (d + 1);
+  if (n < need)
+    throw InvalidArgument("x.n_samples", std::to_string(n),
+                          ">= K·(n_features + 1) = " + std::to_string(need) + " to fit K = " + std::to_string(k) +
+                              " full-covariance components");
+  {
+    const Eigen::MatrixXd centred = x.rowwise() - x.colwise().mean();
+    const Eigen::MatrixXd cov = centred.transpose() * centred / static_cast<double>(n);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cov, Eigen::EigenvaluesOnly);
+    const double hi = eig.eigenvalues().maxCoeff(), lo = eig.eigenvalues().minCoeff();
+    if (!(hi > 0.0) || lo <= 1e-12 * hi)
+      throw NumericalError("degenerate covariance: the " + std::to_string(n) + " samples span fewer than " +
+                           std::to_string(d) + " dimensions (identical or collinear points; eigenvalues of their "
+                           "covariance " + detail::to_text(lo) + " .. " + detail::to_text(hi) + ")");
+  }
+}
+
+// The general path's result: the best of the starts.
+struct FitN {
+  Components best;
+  double best_lb = -std::numeric_limits<double>::infinity();
+  int best_iter = 0;
+  bool best_converged = false;
+};
+
+// EM from n_init k-means starts, keeping the one with the best lower bound (the first on ties).
+FitN fit_general(const Eigen::MatrixXd& x, const GmmParams& p) {
+  const int k = p.n_components;
+  const Eigen::Index n = x.rows();
+  FitN f;
+  PortableRng master(p.seed);
+  // With one component every start gives the same model.
+  const int n_init = k == 1 ? 1 : p.n_init;
+  for (int init = 0; init < n_init; ++init) {
+    PortableRng rng(master.next_u64());
+    Eigen::MatrixXd resp = Eigen::MatrixXd::Zero(n, k);
+    if (k == 1) {
+      resp.setOnes();
+    } else {
+      const std::vector<int> labels = kmeans_labels(x, k, p.kmeans_max_iter, rng);
+      for (Eigen::Index i = 0; i < n; ++i) resp(i, labels[static_cast<std::size_t>(i)]) = 1.0;
+    }
+    Components c = m_step(x, resp, p.reg_covar);
+    double lb = -std::numeric_limits<double>::infinity();
+    bool converged = false;
+    int iter = 0;
+    for (iter = 1; iter <= p.max_iter; ++iter) {
+      const double prev = lb;
+      lb = e_step(weighted_log_prob_of(c.weights, c.means, c.chol, c.half_log_det, x), resp);
+      c = m_step(x, resp, p.reg_covar);
+      if (std::abs(lb - prev) < p.tol) {
+        converged = true;
+        break;
+      }
+    }
+    if (lb > f.best_lb || init == 0) {
+      f.best_lb = lb;
+      f.best = std::move(c);
+      f.best_iter = std::min(iter, p.max_iter);
+      f.best_converged = converged;
+    }
+  }
+  return f;
+}
+
 }  // namespace
 
 GaussianMixture::GaussianMixture(GmmParams params) : params_(params) { check_params(params_); }
@@ -486,24 +554,10 @@ void GaussianMixture::factorise() {
 
 void GaussianMixture::fit(const Eigen::MatrixXd& x) {
   const int k = params_.n_components;
-  const Eigen::Index n = x.rows(), d = x.cols();
+  const Eigen::Index d = x.cols();
   if (d < 1) throw InvalidArgument("x.n_features", std::to_string(d), ">= 1");
   check_finite(x, "x");
-  const Eigen::Index need = static_cast<Eigen::Index>(k) * (d + 1);
-  if (n < need)
-    throw InvalidArgument("x.n_samples", std::to_string(n),
-                          ">= K·(n_features + 1) = " + std::to_string(need) + " to fit K = " + std::to_string(k) +
-                              " full-covariance components");
-  {
-    const Eigen::MatrixXd centred = x.rowwise() - x.colwise().mean();
-    const Eigen::MatrixXd cov = centred.transpose() * centred / static_cast<double>(n);
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cov, Eigen::EigenvaluesOnly);
-    const double hi = eig.eigenvalues().maxCoeff(), lo = eig.eigenvalues().minCoeff();
-    if (!(hi > 0.0) || lo <= 1e-12 * hi)
-      throw NumericalError("degenerate covariance: the " + std::to_string(n) + " samples span fewer than " +
-                           std::to_string(d) + " dimensions (identical or collinear points; eigenvalues of their "
-                           "covariance " + detail::to_text(lo) + " .. " + detail::to_text(hi) + ")");
-  }
+  check_fit_input(x, k);
   if (d == 2) {
     Fit2 f = fit2(x, params_);
     weights_.resize(k);
@@ -523,50 +577,15 @@ void GaussianMixture::fit(const Eigen::MatrixXd& x) {
     lower_bound_ = f.lower_bound;
     return;
   }
-  PortableRng master(params_.seed);
-  // With one component every start gives the same model.
-  const int n_init = k == 1 ? 1 : params_.n_init;
-  Components best;
-  double best_lb = -std::numeric_limits<double>::infinity();
-  int best_iter = 0;
-  bool best_converged = false;
-  for (int init = 0; init < n_init; ++init) {
-    PortableRng rng(master.next_u64());
-    Eigen::MatrixXd resp = Eigen::MatrixXd::Zero(n, k);
-    if (k == 1) {
-      resp.setOnes();
-    } else {
-      const std::vector<int> labels = kmeans_labels(x, k, params_.kmeans_max_iter, rng);
-      for (Eigen::Index i = 0; i < n; ++i) resp(i, labels[static_cast<std::size_t>(i)]) = 1.0;
-    }
-    Components c = m_step(x, resp, params_.reg_covar);
-    double lb = -std::numeric_limits<double>::infinity();
-    bool converged = false;
-    int iter = 0;
-    for (iter = 1; iter <= params_.max_iter; ++iter) {
-      const double prev = lb;
-      lb = e_step(weighted_log_prob_of(c.weights, c.means, c.chol, c.half_log_det, x), resp);
-      c = m_step(x, resp, params_.reg_covar);
-      if (std::abs(lb - prev) < params_.tol) {
-        converged = true;
-        break;
-      }
-    }
-    if (lb > best_lb || init == 0) {
-      best_lb = lb;
-      best = std::move(c);
-      best_iter = std::min(iter, params_.max_iter);
-      best_converged = converged;
-    }
-  }
-  weights_ = std::move(best.weights);
-  means_ = std::move(best.means);
-  covariances_ = std::move(best.covariances);
-  chol_ = std::move(best.chol);
-  half_log_det_ = std::move(best.half_log_det);
-  n_iter_ = best_iter;
-  converged_ = best_converged;
-  lower_bound_ = best_lb;
+  FitN f = fit_general(x, params_);
+  weights_ = std::move(f.best.weights);
+  means_ = std::move(f.best.means);
+  covariances_ = std::move(f.best.covariances);
+  chol_ = std::move(f.best.chol);
+  half_log_det_ = std::move(f.best.half_log_det);
+  n_iter_ = f.best_iter;
+  converged_ = f.best_converged;
+  lower_bound_ = f.best_lb;
 }
 
 Eigen::MatrixXd GaussianMixture::weighted_log_prob(const Eigen::MatrixXd& x) const {

@@ -59,11 +59,36 @@ std::string read_whole_file(const fs::path& file, const std::string& what) {
   return text;
 }
 
-CsvTable read_csv(const fs::path& file, const std::string& what) {
-  const std::string text = read_whole_file(file, what);
-  CsvTable table;
-  table.file = file;
+// A quoted field from text[i] (its opening quote) up to the closing quote, "" read as one
+// quote; i is left after the closing quote and line counts the line ends inside.
+void read_quoted_field(const std::string& text, std::size_t& i, std::size_t& line, std::string& field,
+                       const fs::path& file) {
+  const std::size_t start_line = line;
+  ++i;
+  for (;;) {
+    if (i >= text.size())
+      throw DataError("parse", file.string() + " line " + std::to_string(start_line) +
+                                   ": expected a closing quote, found the end of the file");
+    if (text[i] == '"') {
+      if (i + 1 < text.size() && text[i + 1] == '"') {
+        field += '"';
+        i += 2;
+        continue;
+      }
+      ++i;
+      break;
+    }
+    if (text[i] == '\n') ++line;
+    field += text[i++];
+  }
+  if (i < text.size() && text[i] != ',' && text[i] != '\n' && text[i] != '\r')
+    throw DataError("parse", file.string() + " line " + std::to_string(line) +
+                                 ": expected a comma or a line end after a closing quote, "
+                                 "found '" + std::string(1, text[i]) + "'");
+}
 
+// The records of a CSV text (after a UTF-8 BOM), blank lines left out.
+std::vector<CsvRow> parse_csv_records(const std::string& text, const fs::path& file) {
   std::size_t i = 0;
   if (text.size() >= 3 && static_cast<unsigned char>(text[0]) == 0xEF &&
       static_cast<unsigned char>(text[1]) == 0xBB && static_cast<unsigned char>(text[2]) == 0xBF)
@@ -75,7 +100,7 @@ CsvTable read_csv(const fs::path& file, const std::string& what) {
     CsvRow row;
     row.line = line;
     std::string field;
-    bool quoted_field = false;  // the current field was quoted
+    bool quoted_field = false;  // the current field is quoted
     bool end_of_record = false;
     while (!end_of_record) {
       if (i >= text.size()) {
@@ -84,30 +109,8 @@ CsvTable read_csv(const fs::path& file, const std::string& what) {
       }
       const char ch = text[i];
       if (ch == '"' && field.empty() && !quoted_field) {
-        // Quoted field: read up to the closing quote.
         quoted_field = true;
-        const std::size_t start_line = line;
-        ++i;
-        for (;;) {
-          if (i >= text.size())
-            throw DataError("parse", file.string() + " line " + std::to_string(start_line) +
-                                         ": expected a closing quote, found the end of the file");
-          if (text[i] == '"') {
-            if (i + 1 < text.size() && text[i + 1] == '"') {
-              field += '"';
-              i += 2;
-              continue;
-            }
-            ++i;
-            break;
-          }
-          if (text[i] == '\n') ++line;
-          field += text[i++];
-        }
-        if (i < text.size() && text[i] != ',' && text[i] != '\n' && text[i] != '\r')
-          throw DataError("parse", file.string() + " line " + std::to_string(line) +
-                                       ": expected a comma or a line end after a closing quote, "
-                                       "found '" + std::string(1, text[i]) + "'");
+        read_quoted_field(text, i, line, field, file);
         continue;
       }
       if (ch == ',') {
@@ -135,6 +138,14 @@ CsvTable read_csv(const fs::path& file, const std::string& what) {
     const bool blank = row.fields.size() == 1 && row.fields[0].empty() && !quoted_field;
     if (!blank) records.push_back(std::move(row));
   }
+  return records;
+}
+
+CsvTable read_csv(const fs::path& file, const std::string& what) {
+  const std::string text = read_whole_file(file, what);
+  CsvTable table;
+  table.file = file;
+  std::vector<CsvRow> records = parse_csv_records(text, file);
 
   if (records.empty())
     throw DataError("parse", file.string() + ": " + what + " is empty, expected a header line");
@@ -231,38 +242,36 @@ const std::vector<std::string>& ExoDataset::channel_names() {
   return names;
 }
 
-ExoDataset ExoDataset::open(const fs::path& dir) {
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    throw DataError("not_found", dir.string() +
-                                     ": expected the data set folder (with sessions.csv, "
-                                     "trials.csv and eeg/), found no such directory");
-  ExoDataset ds;
-  ds.dir_ = fs::absolute(dir, ec).lexically_normal();
-  if (ec) ds.dir_ = dir;
+namespace {
 
-  // --- sessions.csv ---
-  const CsvTable sessions = read_csv(ds.dir_ / "sessions.csv", "sessions table");
+// sessions.csv: the sessions in file order, their index by id, and the trial count each declares.
+struct SessionsTable {
+  std::vector<ExoSession> sessions;
+  std::unordered_map<std::string, std::size_t> index;
+  std::vector<std::int64_t> declared_trials;
+};
+
+SessionsTable read_sessions(const fs::path& dir) {
+  const CsvTable sessions = read_csv(dir / "sessions.csv", "sessions table");
   const std::size_t c_id = sessions.column("session_id"), c_subject = sessions.column("subject"),
                     c_file = sessions.column("file"), c_ns = sessions.column("n_samples"),
                     c_nch = sessions.column("n_channels"), c_dur = sessions.column("duration_s"),
                     c_ntr = sessions.column("n_trials"), c_l2c = sessions.column("label_to_cue_s"),
                     c_spacing = sessions.column("trial_spacing_s"), c_note = sessions.column("note");
 
-  std::unordered_map<std::string, std::size_t> index;
-  std::vector<std::int64_t> declared_trials;
+  SessionsTable t;
   for (const auto& row : sessions.rows) {
     const RowReader r(sessions, row);
     ExoSession s;
     s.session_id = r.required_text(c_id);
     s.subject = r.required_text(c_subject);
-    s.file = (ds.dir_ / fs::path(r.required_text(c_file))).lexically_normal();
+    s.file = (dir / fs::path(r.required_text(c_file))).lexically_normal();
     s.n_samples = r.integer(c_ns);
     if (s.n_samples <= 0) r.fail(c_ns, "a positive number of samples", std::to_string(s.n_samples));
     s.n_channels = r.small_integer(c_nch);
-    if (s.n_channels != static_cast<int>(channel_names().size()))
+    if (s.n_channels != static_cast<int>(ExoDataset::channel_names().size()))
       throw DataError("bad_shape", r.where() + ", session " + s.session_id + ": expected " +
-                                       std::to_string(channel_names().size()) +
+                                       std::to_string(ExoDataset::channel_names().size()) +
                                        " channels (the layout of this data set), found " +
                                        std::to_string(s.n_channels));
     (void)r.real(c_dur);  // validated, not stored (it is n_samples / 256)
@@ -272,15 +281,18 @@ ExoDataset ExoDataset::open(const fs::path& dir) {
     s.trial_spacing_s = r.real(c_spacing);
     s.note = r.text(c_note);
     s.duplicate = trimmed(s.note).substr(0, 9) == "DUPLICATE";
-    if (!index.emplace(s.session_id, ds.sessions_.size()).second)
+    if (!t.index.emplace(s.session_id, t.sessions.size()).second)
       throw DataError("parse", r.where() + ": expected unique session ids, found '" +
                                    s.session_id + "' a second time");
-    ds.sessions_.push_back(std::move(s));
-    declared_trials.push_back(n_trials);
+    t.sessions.push_back(std::move(s));
+    t.declared_trials.push_back(n_trials);
   }
+  return t;
+}
 
-  // --- trials.csv ---
-  const CsvTable trials = read_csv(ds.dir_ / "trials.csv", "trials table");
+// trials.csv: each trial into its session, checked against sessions.csv.
+void read_trials(const fs::path& dir, SessionsTable& t) {
+  const CsvTable trials = read_csv(dir / "trials.csv", "trials table");
   const std::size_t t_id = trials.column("session_id"), t_subject = trials.column("subject"),
                     t_trial = trials.column("trial"), t_cue = trials.column("cue_index"),
                     t_code = trials.column("code"), t_label = trials.column("label"),
@@ -289,40 +301,59 @@ ExoDataset ExoDataset::open(const fs::path& dir) {
   for (const auto& row : trials.rows) {
     const RowReader r(trials, row);
     const std::string id = r.required_text(t_id);
-    const auto it = index.find(id);
-    if (it == index.end())
+    const auto it = t.index.find(id);
+    if (it == t.index.end())
       throw DataError("inconsistent", r.where() + ": expected a session listed in " +
-                                          (ds.dir_ / "sessions.csv").string() +
+                                          (dir / "sessions.csv").string() +
                                           ", found unknown session '" + id + "'");
-    ExoSession& s = ds.sessions_[it->second];
+    ExoSession& s = t.sessions[it->second];
     const std::string subject = r.required_text(t_subject);
     if (subject != s.subject)
       throw DataError("inconsistent", r.where() + ": expected subject '" + s.subject +
                                           "' (as sessions.csv says for " + id + "), found '" +
                                           subject + "'");
-    ExoTrial t;
-    t.trial = r.small_integer(t_trial);
-    if (t.trial < 0) r.fail(t_trial, "a non-negative trial index", std::to_string(t.trial));
-    t.cue_index = r.integer(t_cue);
-    if (t.cue_index < 0 || t.cue_index >= s.n_samples)
+    ExoTrial trial;
+    trial.trial = r.small_integer(t_trial);
+    if (trial.trial < 0) r.fail(t_trial, "a non-negative trial index", std::to_string(trial.trial));
+    trial.cue_index = r.integer(t_cue);
+    if (trial.cue_index < 0 || trial.cue_index >= s.n_samples)
       r.fail(t_cue, "a sample index in [0, " + std::to_string(s.n_samples) + ") of session " + id,
-             std::to_string(t.cue_index));
-    t.code = r.small_integer(t_code);
-    t.label = r.required_text(t_label);
-    t.freq_hz = r.real(t_freq, 0.0);
-    t.freq_led_measured_hz = r.real(t_led, 0.0);
-    s.trials.push_back(std::move(t));
+             std::to_string(trial.cue_index));
+    trial.code = r.small_integer(t_code);
+    trial.label = r.required_text(t_label);
+    trial.freq_hz = r.real(t_freq, 0.0);
+    trial.freq_led_measured_hz = r.real(t_led, 0.0);
+    s.trials.push_back(std::move(trial));
   }
+}
 
-  for (std::size_t k = 0; k < ds.sessions_.size(); ++k) {
-    const auto& s = ds.sessions_[k];
-    if (static_cast<std::int64_t>(s.trials.size()) != declared_trials[k])
-      throw DataError("inconsistent", (ds.dir_ / "trials.csv").string() + ": expected " +
-                                          std::to_string(declared_trials[k]) +
+void check_trial_counts(const fs::path& dir, const SessionsTable& t) {
+  for (std::size_t k = 0; k < t.sessions.size(); ++k) {
+    const auto& s = t.sessions[k];
+    if (static_cast<std::int64_t>(s.trials.size()) != t.declared_trials[k])
+      throw DataError("inconsistent", (dir / "trials.csv").string() + ": expected " +
+                                          std::to_string(t.declared_trials[k]) +
                                           " trials for session " + s.session_id +
                                           " (its n_trials in sessions.csv), found " +
                                           std::to_string(s.trials.size()));
   }
+}
+
+}  // namespace
+
+ExoDataset ExoDataset::open(const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw DataError("not_found", dir.string() +
+                                     ": expected the data set folder (with sessions.csv, "
+                                     "trials.csv and eeg/), found no such directory");
+  ExoDataset ds;
+  ds.dir_ = fs::absolute(dir, ec).lexically_normal();
+  if (ec) ds.dir_ = dir;
+  SessionsTable t = read_sessions(ds.dir_);
+  read_trials(ds.dir_, t);
+  check_trial_counts(ds.dir_, t);
+  ds.sessions_ = std::move(t.sessions);
   return ds;
 }
 

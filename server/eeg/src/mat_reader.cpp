@@ -156,10 +156,8 @@ void fill_epochs(const void* raw, const Layout& L, std::size_t onset, std::size_
     }
 }
 
-}  // namespace
-
-Epochs read_mat_tensor(const fs::path& path, const MatTensorOptions& options) {
-  // --- options that do not depend on the file ---
+// The options that do not depend on the file; returns the role of each stored axis.
+std::array<int, 4> check_options(const MatTensorOptions& options) {
   if (options.variable.empty())
     throw InvalidArgument("MatTensorOptions::variable", "\"\"", "the name of a MAT variable");
   const std::array<int, 4> role_of = parse_axes(options.axes);
@@ -179,65 +177,48 @@ Epochs read_mat_tensor(const fs::path& path, const MatTensorOptions& options) {
   if (options.n_samples != -1 && options.n_samples <= 0)
     throw InvalidArgument("MatTensorOptions::n_samples", std::to_string(options.n_samples),
                           "-1 (all samples from onset) or > 0");
+  return role_of;
+}
 
-  // --- the file and the variable ---
-  std::error_code ec;
-  const auto st = fs::status(path, ec);
-  if (ec || !fs::exists(st)) throw DataError("not_found", path.string() + ": MAT file not found");
-  if (!fs::is_regular_file(st))
-    throw DataError("not_found", path.string() + ": expected a regular file, found something else");
-  MatPtr mat(Mat_Open(path.c_str(), MAT_ACC_RDONLY));
-  if (!mat)
-    throw DataError("parse", path.string() +
-                                 ": expected a MATLAB .mat file (v4, v5 or v7.3) that libmatio "
-                                 "can open, found something else or a damaged file");
-  const std::string who = path.string() + ", variable '" + options.variable + "'";
+void check_var(const matvar_t* v, const std::string& who, const std::string& axes) {
+  if (numeric_size(v->class_type) == 0)
+    throw DataError("bad_type", who + ": expected a numeric array (double, single or integer), "
+                                      "found class " + class_name(v->class_type));
+  if (v->isComplex)
+    throw DataError("bad_type", who + ": expected real data, found a complex " +
+                                    std::string(class_name(v->class_type)) + " array");
+  if (v->rank < 2 || v->dims == nullptr)
+    throw DataError("bad_shape", who + ": expected a 4-D array (" + axes +
+                                     "), found rank " + std::to_string(v->rank));
+}
 
-  VarPtr info(Mat_VarReadInfo(mat.get(), options.variable.c_str()));
-  if (!info)
-    throw DataError("missing_variable", path.string() + ": expected a variable '" +
-                                            options.variable +
-                                            "', found variables: " + variable_list(mat.get()));
-  const auto check_var = [&](const matvar_t* v) {
-    if (numeric_size(v->class_type) == 0)
-      throw DataError("bad_type", who + ": expected a numeric array (double, single or integer), "
-                                        "found class " + class_name(v->class_type));
-    if (v->isComplex)
-      throw DataError("bad_type", who + ": expected real data, found a complex " +
-                                      std::string(class_name(v->class_type)) + " array");
-    if (v->rank < 2 || v->dims == nullptr)
-      throw DataError("bad_shape", who + ": expected a 4-D array (" + options.axes +
-                                       "), found rank " + std::to_string(v->rank));
-  };
-  check_var(info.get());
+// MATLAB drops trailing singleton dimensions: a rank-3 array is a 4-D one with 1 as its last
+// axis. Extra trailing dimensions are accepted only if they are 1.
+std::array<std::size_t, 4> shape_of(const matvar_t* v, const std::string& who, const std::string& axes) {
+  std::array<std::size_t, 4> d{1, 1, 1, 1};
+  bool ok = v->rank >= 3;
+  for (int k = 0; k < v->rank; ++k) {
+    if (k < 4)
+      d[static_cast<std::size_t>(k)] = v->dims[k];
+    else if (v->dims[k] != 1)
+      ok = false;
+  }
+  if (!ok)
+    throw DataError("bad_shape", who + ": expected a 4-D array (" + axes +
+                                     "), found rank " + std::to_string(v->rank) + " " +
+                                     dims_text(v));
+  for (std::size_t k = 0; k < 4; ++k)
+    if (d[k] == 0)
+      throw DataError("bad_shape", who + ": expected non-empty axes (" + axes +
+                                       "), found " + dims_text(v));
+  return d;
+}
 
-  // MATLAB drops trailing singleton dimensions: a rank-3 array is a 4-D one with 1 as its last
-  // axis. Extra trailing dimensions are accepted only if they are 1.
-  const auto shape_of = [&](const matvar_t* v) {
-    std::array<std::size_t, 4> d{1, 1, 1, 1};
-    bool ok = v->rank >= 3;
-    for (int k = 0; k < v->rank; ++k) {
-      if (k < 4)
-        d[static_cast<std::size_t>(k)] = v->dims[k];
-      else if (v->dims[k] != 1)
-        ok = false;
-    }
-    if (!ok)
-      throw DataError("bad_shape", who + ": expected a 4-D array (" + options.axes +
-                                       "), found rank " + std::to_string(v->rank) + " " +
-                                       dims_text(v));
-    for (std::size_t k = 0; k < 4; ++k)
-      if (d[k] == 0)
-        throw DataError("bad_shape", who + ": expected non-empty axes (" + options.axes +
-                                         "), found " + dims_text(v));
-    return d;
-  };
-  const std::array<std::size_t, 4> dims = shape_of(info.get());
-  const std::size_t stored_elem = numeric_size(info->class_type);
-  info.reset();
-
+// The stored axes by role, numel the element count, checked against what the file can hold.
+Layout layout_of(const std::array<std::size_t, 4>& dims, const std::array<int, 4>& role_of, std::size_t stored_elem,
+                 const fs::path& path, const std::string& who, std::size_t& numel) {
   Layout L;
-  std::size_t numel = 1;
+  numel = 1;
   for (std::size_t k = 0; k < 4; ++k) {
     const auto role = static_cast<std::size_t>(role_of[k]);
     L.size[role] = dims[k];
@@ -248,18 +229,27 @@ Epochs read_mat_tensor(const fs::path& path, const MatTensorOptions& options) {
   }
   // A corrupt header must not make libmatio allocate terabytes: even zlib-compressed data
   // (MAT v5 compression, v7.3 deflate) cannot shrink by more than about 1032:1.
+  std::error_code ec;
   const std::uintmax_t file_size = fs::file_size(path, ec);
   if (!ec && static_cast<double>(numel) * static_cast<double>(stored_elem) >
                  static_cast<double>(file_size) * 1100.0 + 1048576.0)
     throw DataError("bad_shape", who + ": the header announces " + dims_text_of(dims) +
                                      " elements, more than a " + std::to_string(file_size) +
                                      "-byte file can hold");
+  return L;
+}
+
+// The samples of every epoch kept: from onset, keep of them.
+struct Window {
+  std::size_t onset = 0, keep = 0;
+};
+
+// The options that depend on the shape.
+Window check_window(const MatTensorOptions& options, const Layout& L, const std::string& who) {
   const std::size_t n_t = L.size[kTargets], n_c = L.size[kChannels], n_s = L.size[kSamples];
   const std::string shape = "targets=" + std::to_string(n_t) + ", channels=" + std::to_string(n_c) +
                             ", samples=" + std::to_string(n_s) +
                             ", blocks=" + std::to_string(L.size[kBlocks]);
-
-  // --- options that depend on the shape ---
   if (options.frequencies_hz.size() != n_t)
     throw InvalidArgument("MatTensorOptions::frequencies_hz",
                           std::to_string(options.frequencies_hz.size()) + " frequencies",
@@ -285,13 +275,66 @@ Epochs read_mat_tensor(const fs::path& path, const MatTensorOptions& options) {
                                 std::to_string(n_s) + " samples per epoch in " + who);
     keep = want;
   }
+  return {onset, keep};
+}
+
+// The variable's data as epochs of doubles, whatever numeric class it is stored in.
+void fill_epochs_of(const matvar_t* var, const Layout& L, const Window& w, Epochs& out, const std::string& who) {
+  switch (var->class_type) {
+    case MAT_C_DOUBLE: fill_epochs<double>(var->data, L, w.onset, w.keep, out); break;
+    case MAT_C_SINGLE: fill_epochs<float>(var->data, L, w.onset, w.keep, out); break;
+    case MAT_C_INT8: fill_epochs<std::int8_t>(var->data, L, w.onset, w.keep, out); break;
+    case MAT_C_UINT8: fill_epochs<std::uint8_t>(var->data, L, w.onset, w.keep, out); break;
+    case MAT_C_INT16: fill_epochs<std::int16_t>(var->data, L, w.onset, w.keep, out); break;
+    case MAT_C_UINT16: fill_epochs<std::uint16_t>(var->data, L, w.onset, w.keep, out); break;
+    case MAT_C_INT32: fill_epochs<std::int32_t>(var->data, L, w.onset, w.keep, out); break;
+    case MAT_C_UINT32: fill_epochs<std::uint32_t>(var->data, L, w.onset, w.keep, out); break;
+    case MAT_C_INT64: fill_epochs<std::int64_t>(var->data, L, w.onset, w.keep, out); break;
+    case MAT_C_UINT64: fill_epochs<std::uint64_t>(var->data, L, w.onset, w.keep, out); break;
+    default:
+      throw DataError("bad_type", who + ": expected a numeric array, found class " +
+                                      class_name(var->class_type));
+  }
+}
+
+}  // namespace
+
+Epochs read_mat_tensor(const fs::path& path, const MatTensorOptions& options) {
+  const std::array<int, 4> role_of = check_options(options);
+
+  // --- the file and the variable ---
+  std::error_code ec;
+  const auto st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) throw DataError("not_found", path.string() + ": MAT file not found");
+  if (!fs::is_regular_file(st))
+    throw DataError("not_found", path.string() + ": expected a regular file, found something else");
+  MatPtr mat(Mat_Open(path.c_str(), MAT_ACC_RDONLY));
+  if (!mat)
+    throw DataError("parse", path.string() +
+                                 ": expected a MATLAB .mat file (v4, v5 or v7.3) that libmatio "
+                                 "can open, found something else or a damaged file");
+  const std::string who = path.string() + ", variable '" + options.variable + "'";
+
+  VarPtr info(Mat_VarReadInfo(mat.get(), options.variable.c_str()));
+  if (!info)
+    throw DataError("missing_variable", path.string() + ": expected a variable '" +
+                                            options.variable +
+                                            "', found variables: " + variable_list(mat.get()));
+  check_var(info.get(), who, options.axes);
+  const std::array<std::size_t, 4> dims = shape_of(info.get(), who, options.axes);
+  const std::size_t stored_elem = numeric_size(info->class_type);
+  info.reset();
+
+  std::size_t numel = 1;
+  const Layout L = layout_of(dims, role_of, stored_elem, path, who, numel);
+  const Window w = check_window(options, L, who);
 
   // --- the data ---
   VarPtr var(Mat_VarRead(mat.get(), options.variable.c_str()));
   if (!var)
     throw DataError("parse", who + ": libmatio could not read the variable's data (damaged file?)");
-  check_var(var.get());
-  if (shape_of(var.get()) != dims)
+  check_var(var.get(), who, options.axes);
+  if (shape_of(var.get(), who, options.axes) != dims)
     throw DataError("parse", who + ": the variable's shape changed between reads");
   const std::size_t elem = numeric_size(var->class_type);
   if (var->data == nullptr || var->data_size != static_cast<int>(elem) ||
@@ -302,6 +345,7 @@ Epochs read_mat_tensor(const fs::path& path, const MatTensorOptions& options) {
                                      std::to_string(var->data == nullptr ? 0 : var->nbytes) +
                                      " bytes of data");
 
+  const std::size_t n_t = L.size[kTargets], n_c = L.size[kChannels];
   Epochs out;
   out.srate_hz = options.srate_hz;
   out.frequencies_hz = options.frequencies_hz;
@@ -314,21 +358,7 @@ Epochs read_mat_tensor(const fs::path& path, const MatTensorOptions& options) {
   out.trials.reserve(n_trials);
   out.labels.reserve(n_trials);
   out.blocks.reserve(n_trials);
-  switch (var->class_type) {
-    case MAT_C_DOUBLE: fill_epochs<double>(var->data, L, onset, keep, out); break;
-    case MAT_C_SINGLE: fill_epochs<float>(var->data, L, onset, keep, out); break;
-    case MAT_C_INT8: fill_epochs<std::int8_t>(var->data, L, onset, keep, out); break;
-    case MAT_C_UINT8: fill_epochs<std::uint8_t>(var->data, L, onset, keep, out); break;
-    case MAT_C_INT16: fill_epochs<std::int16_t>(var->data, L, onset, keep, out); break;
-    case MAT_C_UINT16: fill_epochs<std::uint16_t>(var->data, L, onset, keep, out); break;
-    case MAT_C_INT32: fill_epochs<std::int32_t>(var->data, L, onset, keep, out); break;
-    case MAT_C_UINT32: fill_epochs<std::uint32_t>(var->data, L, onset, keep, out); break;
-    case MAT_C_INT64: fill_epochs<std::int64_t>(var->data, L, onset, keep, out); break;
-    case MAT_C_UINT64: fill_epochs<std::uint64_t>(var->data, L, onset, keep, out); break;
-    default:
-      throw DataError("bad_type", who + ": expected a numeric array, found class " +
-                                      class_name(var->class_type));
-  }
+  fill_epochs_of(var.get(), L, w, out, who);
   for (std::size_t k = 0; k < out.trials.size(); ++k)
     if (!out.trials[k].allFinite())
       throw DataError("non_finite", who + ": expected finite samples, found NaN/infinite values "

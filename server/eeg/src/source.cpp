@@ -162,6 +162,32 @@ void SourceReader::issue(Pulled& out, StreamIssue s) const {
   out.issues.push_back(std::move(s));
 }
 
+namespace {
+
+// A chunk that does not start at the expected sample: a gap (samples lost) or a rewind.
+StreamIssue discontinuity(const Chunk& c, std::int64_t expected, double now) {
+  StreamIssue s;
+  s.at_s = now;
+  s.expected_sample = expected;
+  s.got_sample = c.first_sample;
+  std::ostringstream os;
+  if (c.first_sample > expected) {
+    s.kind = StreamIssueKind::gap;
+    s.n_samples = c.first_sample - expected;
+    os << "gap of " << s.n_samples << " samples: expected sample " << expected << ", got "
+       << c.first_sample;
+  } else {
+    s.kind = StreamIssueKind::rewind;
+    s.n_samples = expected - c.first_sample;
+    os << "sample index went back by " << s.n_samples << ": expected sample " << expected
+       << ", got " << c.first_sample;
+  }
+  s.message = os.str();
+  return s;
+}
+
+}  // namespace
+
 Pulled SourceReader::pull() {
   Pulled out;
   const double now = clock_.now_s();
@@ -171,26 +197,7 @@ Pulled SourceReader::pull() {
   }
   double newest_ts = -1.0;
   while (auto c = ring_.pop()) {
-    if (expected_ >= 0 && c->first_sample != expected_) {
-      StreamIssue s;
-      s.at_s = now;
-      s.expected_sample = expected_;
-      s.got_sample = c->first_sample;
-      std::ostringstream os;
-      if (c->first_sample > expected_) {
-        s.kind = StreamIssueKind::gap;
-        s.n_samples = c->first_sample - expected_;
-        os << "gap of " << s.n_samples << " samples: expected sample " << expected_ << ", got "
-           << c->first_sample;
-      } else {
-        s.kind = StreamIssueKind::rewind;
-        s.n_samples = expected_ - c->first_sample;
-        os << "sample index went back by " << s.n_samples << ": expected sample " << expected_
-           << ", got " << c->first_sample;
-      }
-      s.message = os.str();
-      issue(out, std::move(s));
-    }
+    if (expected_ >= 0 && c->first_sample != expected_) issue(out, discontinuity(*c, expected_, now));
     expected_ = std::max(expected_, c->end_sample());
     newest_ts = std::max(newest_ts, c->timestamp_s);
     out.chunks.push_back(std::move(*c));

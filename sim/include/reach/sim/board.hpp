@@ -1,6 +1,6 @@
 #pragma once
-// The whiteboard in the UR Base frame (fact sheet §5.1) and the cursor -> board mapping of the
-// paper's eq. 12 (method.md §7): robot x from screen y, robot y from screen x, both negated.
+// The whiteboard in the UR Base frame (its placement in the UR5 fact sheet) and the cursor ->
+// board mapping of the paper's eq. 12: robot x from screen y, robot y from screen x, both negated.
 #include <Eigen/Core>
 
 namespace reach::sim {

@@ -1,6 +1,6 @@
 #pragma once
 // UR5 (CB3, "UR5 serie 3") constants: the DH table and the limits of the controller, with
-// their units in the names (ur_rtde style). Source: /work/shared/facts/ur5.md §1.
+// their units in the names (ur_rtde style). Source: the parameters of /work/shared/facts/ur5.md.
 #include <array>
 #include <numbers>
 
@@ -41,7 +41,7 @@ inline constexpr double kMaxDuration_s = 3600.0;
 inline constexpr double kDefaultPhysicsRate_hz = 500.0;
 inline constexpr double kDefaultSnapshotRate_hz = 60.0;
 inline constexpr double kDefaultPenLength_m = 0.15;
-// Variable-damping DLS (fact sheet §2.3): no damping while sigma_min >= epsilon.
+// Variable-damping DLS (damped least squares): no damping while sigma_min >= epsilon.
 inline constexpr double kDefaultDlsEpsilon = 0.05;
 inline constexpr double kDefaultDlsLambdaMax = 0.05;
 

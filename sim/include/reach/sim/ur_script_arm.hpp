@@ -1,5 +1,5 @@
 #pragma once
-// A real UR driven over its real-time interface (fact sheet §4): URScript lines (`speedl`, `stopl`,
+// A real UR driven over its real-time interface: URScript lines (`speedl`, `stopl`,
 // `set_tcp`) go out on one TCP connection, which streams the robot's state packets back (125 Hz
 // on CB3). The same RobotArm interface as the simulated arm; time is the caller's clock.
 // Off by default: a session selects it by configuration with the robot's address.

@@ -1,5 +1,5 @@
 #pragma once
-// A subject's trained calibration model as a value (issue 3 §1): the decoder parameters it
+// A subject's trained calibration model as a value: the decoder parameters it
 // was trained with, the brightness model (K, σ, both GMMs, the feature standardisation), the
 // speed range, d_m and v_cons, the grid's Acc table and where it came from. It serialises to
 // JSON with a format_version; loading refuses a model made for other channels or another rate.
@@ -50,7 +50,7 @@ struct CalibrationModel {
   core::SpeedFunction speed() const { return core::SpeedFunction(sigma, v_low_px_s, v_high_px_s); }
   // Parameters of the online decoder that produces this model's features.
   core::OnlineDecoderParams online_params() const;
-  // d (eq. 7) of an online decision: ρ and α at the predicted frequency (method.md §4).
+  // d (eq. 7) of an online decision: ρ and α at the predicted frequency.
   double posterior_difference(const core::Decision& decision) const;
 };
 

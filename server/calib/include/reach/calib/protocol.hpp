@@ -1,5 +1,5 @@
 #pragma once
-// The offline calibration experiment (method.md §5, paper §II-B1): blocks of one trial per
+// The offline calibration experiment, as the paper runs it: blocks of one trial per
 // stimulus in a seeded random order, each a cue then flicker, a rest between blocks. It runs
 // against any EEG source; the injected clock sets the pace (real time for a person, as fast as
 // the CPU allows with a SimulatedClock). The raw recording is kept, so a model can be

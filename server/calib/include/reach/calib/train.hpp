@@ -1,5 +1,5 @@
 #pragma once
-// Training a calibration model from recorded calibration trials (method.md §4–8): zero-phase
+// Training a calibration model from recorded calibration trials: zero-phase
 // pre-processing, sliding-window CCA features, the leave-one-block-out grid over (K, σ), the
 // refit on all blocks, d_m and v_cons; with the report the operator sees.
 #include <string>

@@ -1,5 +1,5 @@
 #pragma once
-// The brightness model (paper eq. 4–8, method.md §4–5): features φ = [ρ, α] of calibration
+// The brightness model (paper eq. 4–8): features φ = [ρ, α] of calibration
 // windows, one GMM per brightness, posteriors with equal priors, the posterior difference d,
 // the label d > σ, and the grid search over (K, σ) with leave-one-block-out folds.
 //
@@ -91,14 +91,15 @@ GridResult grid_search(const Eigen::MatrixXd& features, const std::vector<bool>&
 //   causal     — the online decoder's filter, run forward over each trial from `lead_s` before
 //                flicker onset (primed with the first sample, as online), so the model is
 //                trained on the features it will see live. The default.
-//   zero_phase — method.md §3's offline choice: sosfiltfilt of each epoch with edge padding.
+//   zero_phase — the method's offline filtering: sosfiltfilt of each epoch with edge padding.
 // Measured on virtual subjects 1–5: zero-phase windows have ρ about 0.018 higher than the same
-// windows filtered causally, which moved every online d by −0.1 to −0.2 (README, issue 8).
+// windows filtered causally, which moves every online d by −0.1 to −0.2 (see the README).
 enum class EpochFilter { causal, zero_phase };
 const char* to_string(EpochFilter f);
 EpochFilter epoch_filter_from_string(const std::string& text);  // throws InvalidArgument
 
-// Feature extraction from calibration trials (method.md §3–5).
+// Feature extraction from calibration trials: filtered epochs cut into windows, each scored
+// by CCA and the PSD at the predicted frequency.
 struct FeatureParams {
   std::vector<double> frequencies_hz{7.0, 8.0, 9.0, 12.0};  // class_index 0..3
   int n_harmonics = 5;          // N_h
@@ -134,7 +135,7 @@ struct WindowFeature {
 
 struct FeatureSet {
   std::vector<WindowFeature> windows;  // every window of every trial, correct or not
-  // Only correctly classified windows give a feature (method.md §4):
+  // Only correctly classified windows give a feature (a wrong class says nothing of brightness):
   Eigen::MatrixXd features() const;    // (n_correct, 2) [ρ, α]
   std::vector<bool> is_high() const;   // n_correct
   std::vector<int> blocks() const;     // n_correct

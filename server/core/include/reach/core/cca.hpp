@@ -1,6 +1,6 @@
 #pragma once
 // Canonical correlation analysis between an EEG window and sinusoidal references
-// (paper eq. 1–2, method.md §4), computed stably: centre, QR of both, singular values
+// (paper eq. 1–2), computed stably: centre, QR of both, singular values
 // of Q_xᵀ Q_y. Reference sets are built once per (frequencies, harmonics, window, rate).
 #include <optional>
 #include <vector>
@@ -55,7 +55,7 @@ public:
   // ρ_i for every frequency i. X: (n_channels, n_samples) with n_samples() columns.
   Eigen::VectorXd correlations(const Eigen::MatrixXd& x) const;
 
-  // Mean over channels of the one-sided periodogram of X at frequency i (method.md §4),
+  // Mean over channels of the one-sided periodogram of X at frequency i (the feature α),
   // from the fundamental's stored sine and cosine rows.
   double mean_psd(const Eigen::MatrixXd& x, int frequency_index) const;
 

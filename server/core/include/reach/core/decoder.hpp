@@ -1,7 +1,7 @@
 #pragma once
 // SSVEP decoders with the estimator shape of MetaBCI / scikit-learn: hyper-parameters in a
 // struct given to the constructor, fit(trials, labels), scores(window), predict(window).
-// A trial or window is (n_channels, n_samples), already pre-processed (method.md §3);
+// A trial or window is (n_channels, n_samples), already pre-processed (band-pass and notch);
 // labels are class indices into the decoder's frequency list.
 #include <memory>
 #include <mutex>
@@ -35,7 +35,7 @@ int check_training_set(const std::vector<Eigen::MatrixXd>& trials, const std::ve
 
 struct CcaParams {
   std::vector<double> frequencies_hz;  // one per class
-  int n_harmonics = 5;                 // N_h (method.md §4)
+  int n_harmonics = 5;                 // N_h, harmonics of each reference
   double srate_hz = 512.0;
   bool allow_aliased_harmonics = false;  // see cca_reference
 };

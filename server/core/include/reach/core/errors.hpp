@@ -66,9 +66,12 @@ template <class T> std::string to_text(const T& v) {
 
 // Named limit checks at the API edge, in the spirit of ur_rtde's verifyValueIsWithin.
 template <class T> void require_within(std::string_view param, T value, T lo, T hi) {
-  if (!(value >= lo && value <= hi))
-    throw InvalidArgument(param, detail::to_text(value),
-                          "[" + detail::to_text(lo) + ", " + detail::to_text(hi) + "]");
+  if (!(value >= lo && value <= hi)) {
+    // Appended piece by piece: GCC 12 warns, wrongly (-Wrestrict), on "[" + std::string here.
+    std::string allowed = "[";
+    allowed.append(detail::to_text(lo)).append(", ").append(detail::to_text(hi)).append("]");
+    throw InvalidArgument(param, detail::to_text(value), allowed);
+  }
 }
 template <class T> void require_positive(std::string_view param, T value) {
   if (!(value > T(0))) throw InvalidArgument(param, detail::to_text(value), "> 0");

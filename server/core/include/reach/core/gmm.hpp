@@ -1,5 +1,5 @@
 #pragma once
-// Gaussian mixture with full covariances fitted by EM (method.md §5), the estimator of
+// Gaussian mixture with full covariances fitted by EM (the brightness model's), the estimator of
 // scikit-learn's GaussianMixture: k-means++ seeding then k-means for the start, several
 // restarts keeping the best lower bound, covariance regularised on its diagonal, EM stopped
 // when the mean log-likelihood gains less than tol. Deterministic: one portable RNG, no

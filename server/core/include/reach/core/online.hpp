@@ -1,5 +1,5 @@
 #pragma once
-// The online decision step as the session loop runs it (method.md §3–4, §7): raw chunks are
+// The online decision step as the session loop runs it: raw chunks are
 // filtered causally with state carried between chunks; every step (0.5 s) the latest window
 // is scored by CCA against every stimulus frequency and the mean PSD α is taken at the
 // predicted frequency, giving the features [ρ, α] the brightness model needs.

@@ -1,5 +1,5 @@
 #pragma once
-// Power spectral density at an exact frequency (paper eq. 3, method.md §4): the one-sided
+// Power spectral density at an exact frequency (paper eq. 3): the one-sided
 // periodogram with a rectangular window, power per Hz, no bin rounding and no detrending:
 //   P(f) = 2 · |Σ_n x[n] · e^(−j2πfn/F_s)|² / (F_s · N_s).
 #include <Eigen/Core>

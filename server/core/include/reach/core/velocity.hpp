@@ -1,5 +1,5 @@
 #pragma once
-// The brain-actuated speed and the velocity laws (paper eq. 9–13, method.md §6–8).
+// The brain-actuated speed and the velocity laws (paper eq. 9–13).
 // Screen axes everywhere: origin top-left of the cursor workspace, x right, y down, pixels.
 // Class indices are 0-based like Decision::class_index: 0 = paper class 1 (up, 7 Hz),
 // 1 = right (8 Hz), 2 = down (9 Hz), 3 = left (12 Hz).
@@ -10,7 +10,7 @@
 
 namespace reach::core {
 
-// Eq. 9 with the S-shaped cubics of method.md §6:
+// Eq. 9 with S-shaped cubics:
 //   f_l(d) = v_m + (v_l − v_m)·((σ − d)/(σ + 1))³ for d < σ,
 //   f_h(d) = v_m + (v_h − v_m)·((d − σ)/(1 − σ))³ for d > σ, v = v_m at d = σ.
 class SpeedFunction {
@@ -43,7 +43,7 @@ Eigen::Vector2d direction_velocity(int class_index, double speed_px_s);
 Eigen::Vector2d attenuated_velocity(const Eigen::Vector2d& previous_velocity, int previous_class, int class_index,
                                     const Eigen::Vector2d& v_d);
 
-// One control method (method.md §8): turns each step's decision into the cursor velocity.
+// One control method (proposed, DAV or DV): turns each step's decision into the cursor velocity.
 class VelocityLaw {
 public:
   virtual ~VelocityLaw() = default;
@@ -98,7 +98,7 @@ private:
 enum class ControlMethod { proposed, dav, dv };
 std::unique_ptr<VelocityLaw> make_velocity_law(ControlMethod method, const SpeedFunction& speed, double v_cons_px_s);
 
-// The cursor workspace (method.md §1) and the robot's (§7).
+// The cursor workspace on the screen (w_w × w_h px), and its mapping to the robot's.
 struct Workspace {
   double width_px = 1060.0;   // w_w
   double height_px = 620.0;   // w_h

@@ -2,7 +2,7 @@
 // The live network input's wire format (proto/eeg-stream.md): a JSON hello, then binary frames
 // of a 24-byte little-endian header and interleaved float32 samples. Pure, bounded functions
 // that never throw on bad input (every outcome is a value), so a fuzzer can drive them; the
-// WebSocket session (issue 6) turns their errors into messages on the socket.
+// WebSocket session turns their errors into messages on the socket.
 #include <cstddef>
 #include <cstdint>
 #include <span>

@@ -1,5 +1,5 @@
 #pragma once
-// The live network input as a push source: the WebSocket session (issue 6) hands it each
+// The live network input as a push source: the WebSocket session hands it each
 // message; it checks them against proto/eeg-stream.md and the stream's hello and pushes good
 // frames into the reader's bounded ring. Every rejection is a stream::Status for the socket;
 // nothing here closes the connection or throws on wire input.

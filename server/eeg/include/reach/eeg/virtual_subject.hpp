@@ -1,11 +1,12 @@
 #pragma once
-// The virtual subject: a model of a person looking at the stimulation screen (issue 4 §2), and
+// The virtual subject: a model of a person looking at the stimulation screen, and
 // the reference implementation of reach::eeg::Source (server/eeg/SOURCES.md).
 //
 // EEG, 9 channels at 512 Hz, in µV, bit-for-bit reproducible for a seed:
 //   SSVEP  — driven by the luminance the display actually shows of the gazed stimulus
-//            (method.md §1, sampled at the display's refresh, dropped frames held); the cortex
-//            follows its fundamental (3-stage build-up), answers at f and harmonics with
+//            (L_i = B_max · (1 + sin(2π f i / R)) / 2, sampled at the display's refresh,
+//            dropped frames held); the cortex follows its fundamental (3-stage build-up),
+//            answers at f and harmonics with
 //            decaying amplitudes and per-subject phases, latency_s after the eyes land on it,
 //            with an amplitude of weight · contrast^γ (γ set by brightness_ratio), spatially
 //            weighted (Oz/O1/O2 > Pz), times a slow log-normal gain (attention and arousal
@@ -53,12 +54,12 @@ struct Stimulus {
   std::string name;      // "up_high"
   double freq_hz = 0.0;  // nominal frequency f_i of L_i
   double luminance = 0;  // B_max, 0..255
-  int cls = 0;           // 1 up, 2 right, 3 down, 4 left (method.md §7)
+  int cls = 0;           // 1 up, 2 right, 3 down, 4 left (the decoder's classes)
   bool high = true;      // the brighter of its pair
 };
 
-// method.md §1: index 2·(cls−1) + (high ? 0 : 1): up 7 Hz, right 8 Hz, down 9 Hz, left 12 Hz,
-// each at 255 then 180.
+// The paper's screen, index 2·(cls−1) + (high ? 0 : 1): up 7 Hz, right 8 Hz, down 9 Hz,
+// left 12 Hz, each at 255 then 180.
 const std::vector<Stimulus>& paper_stimuli();
 inline constexpr int kNoGaze = -1;
 inline constexpr int kUpHigh = 0, kUpLow = 1, kRightHigh = 2, kRightLow = 3, kDownHigh = 4,
@@ -74,7 +75,7 @@ struct DisplayModel {
 
 // The frame shown at vsync k: on a dropped vsync the previous image stays (time-based
 // animation: the next shown frame is the one for its own vsync). Then the luminance of
-// stimulus s on that frame (method.md §1, φ = 0).
+// stimulus s on that frame, L_i = B_max · (1 + sin(2π f i / R)) / 2.
 std::int64_t shown_frame(const DisplayModel& display, std::int64_t vsync);
 double shown_luminance(const DisplayModel& display, const Stimulus& s, std::int64_t vsync);
 
@@ -95,8 +96,8 @@ struct SubjectParams {
   double latency_s = 0.14;         // visual latency (rounded to the sample period)
   double buildup_s = 0.05;         // time constant of each of the 3 build-up stages
   // The SSVEP's slow gain (attention, arousal wax and wane): log-normal, E[gain²] = 1, so a
-  // bright response varies more in µV than a dim one. Chosen before looking at any result
-  // (issue 8: without it the virtual cohort's dim responses overlapped the bright ones' mean d).
+  // bright response varies more in µV than a dim one. Chosen before looking at any result;
+  // without it the virtual cohort's dim responses overlap the bright ones' mean d.
   double ssvep_modulation = 0.3;     // log-sd of the gain; 0: none
   double ssvep_modulation_hz = 0.2;  // corner of its process (time constant 0.8 s)
   double peripheral_gain = 0.0;    // response to a stimulus not gazed at, relative

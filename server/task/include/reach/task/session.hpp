@@ -1,8 +1,7 @@
 #pragma once
-// The online reaching session (method.md §7–9, issue 6 §3–4): one loop that owns its state,
-// pulls EEG from its source, decodes every 0.5 s, turns the decision into a velocity with the
-// session's control method, moves the cursor and the arm, runs the single- or multi-target task
-// and its metrics, and tells an observer what happened. Time is injected: the same loop runs at
+// The online reaching session: one loop that owns its state, pulls EEG from its source,
+// decodes every 0.5 s, turns the decision into a velocity with the session's control method,
+// moves the cursor and the arm, runs the single- or multi-target task and its metrics, and tells an observer what happened. Time is injected: the same loop runs at
 // wall-clock pace (SteadyClock) for a person and as fast as the CPU allows (SimulatedClock) for
 // headless runs. No I/O of its own: the app's observer publishes and stores.
 #include <atomic>
@@ -57,7 +56,7 @@ std::vector<std::vector<Eigen::Vector2d>> draw_targets(const TaskParams& task, i
                                                        const core::Workspace& workspace = {});
 
 // The stimuli a session shows (paper_stimuli() indices): all eight for the proposed method;
-// for DV and DAV only the four at luminance 255 (paper §II-E: "only high-brightness stimuli were
+// for DV and DAV only the four at luminance 255 (the paper: "only high-brightness stimuli were
 // used for a fair comparison", brightness plays no part in them). Calibration shows all eight.
 std::vector<int> shown_stimuli(core::ControlMethod method);
 bool shows_dim_stimuli(core::ControlMethod method);
@@ -80,7 +79,7 @@ struct SessionConfig {
   double tick_s = 1.0 / 120.0;       // loop period: pull EEG, advance the arm (session time)
   double stall_s = 1.0;              // no EEG for this long: alert, arm stopped, session paused
   double lead_in_s = 1.0;            // before the first trial, so the decoder window fills
-  // Added: how the arm is driven. Trials: speedl at this acceleration; rests: a proportional
+  // How the arm is driven. Trials: speedl at this acceleration; rests: a proportional
   // pull towards the cursor's board point, capped (m/s).
   double arm_accel_mps2 = 0.25;
   double rest_gain_per_s = 2.0;
@@ -122,7 +121,7 @@ struct StateFrame {
   Eigen::Vector2d velocity_px_s{0, 0};
 };
 
-// method.md §9, per trial.
+// The task's metrics of one trial (the paper's Tables I and III, and the tracking error).
 struct TrialMetrics {
   std::string status;                           // "hit" | "failed" | "aborted"
   std::optional<double> reaching_time_s;        // hit only: trial time of the hit (multi: last target's)
