@@ -9,8 +9,17 @@ add_library(reach_service
   src/api_util.cpp
   src/views.cpp
   src/sessions.cpp
+  src/session_request.cpp
+  src/live_session.cpp
   src/calibrations.cpp
   src/service.cpp
+  src/routes_accounts.cpp
+  src/routes_subjects.cpp
+  src/routes_recordings.cpp
+  src/routes_models.cpp
+  src/routes_sessions.cpp
+  src/routes_results.cpp
+  src/websockets.cpp
   src/scheduling.cpp
   src/stream_input.cpp
   src/experiments.cpp

@@ -151,6 +151,12 @@ json state_message(const task::StateFrame& f, task::SessionState state) {
           {"velocity", xy(f.velocity_px_s)}};
 }
 
+json targets_json(const std::vector<Eigen::Vector2d>& targets) {
+  json out = json::array();
+  for (const auto& t : targets) out.push_back(xy(t));
+  return out;
+}
+
 json arm_message(const sim::ArmState& a) {
   json q = json::array(), qd = json::array();
   for (int i = 0; i < 6; ++i) {

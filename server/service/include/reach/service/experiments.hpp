@@ -1,5 +1,5 @@
 #pragma once
-// POST /api/v1/experiments (issue 8 §2): the paper's study on a virtual cohort, run by the
+// POST /api/v1/experiments: the paper's study on a virtual cohort, run by the
 // server in the background (one subject after another at background priority), with progress
 // on the WebSocket channel "experiment/<id>". Its subjects, sessions, trials and steps are
 // stored like any others (sessions carry config.experiment_id), so the results pages and

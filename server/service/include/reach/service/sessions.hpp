@@ -18,9 +18,16 @@
 #include "reach/service/context.hpp"
 #include "reach/service/fair_gate.hpp"
 
+namespace reach::task {
+struct SessionConfig;
+struct SessionParts;
+}  // namespace reach::task
+
 namespace reach::service {
 
 class LiveSession;
+class KeptRecording;
+struct SessionRequest;
 
 class SessionManager {
 public:
@@ -58,6 +65,12 @@ public:
 
 private:
   std::shared_ptr<LiveSession> find(std::int64_t id);
+  // 409 when the real robot is in use, 429 beyond max_live_sessions.
+  void admit(const SessionRequest& r);
+  // The loop thread's role; a fast session's loop takes turns on the fast gate.
+  void set_pace(task::SessionConfig& cfg, bool fast);
+  // The session's recording, its source wrapped to write into it (507 when it cannot be made).
+  std::unique_ptr<KeptRecording> keep_recording(const db::Session& rec, const SessionRequest& r, task::SessionParts& parts);
   void reap();
   void monitor();
 

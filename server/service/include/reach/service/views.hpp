@@ -27,6 +27,7 @@ db::Step to_db_step(const core::Step& s, std::int64_t trial_id);
 nlohmann::json step_message(const core::Step& s, std::optional<std::int64_t> trial_id);
 nlohmann::json state_message(const task::StateFrame& f, task::SessionState state);
 nlohmann::json arm_message(const sim::ArmState& a);
+nlohmann::json targets_json(const std::vector<Eigen::Vector2d>& targets);  // [[x, y], ...]
 
 // The fields every hello carries (stimulus layout, workspace, board, version); the session and
 // calibration channels add their own.
@@ -34,7 +35,7 @@ nlohmann::json base_hello(const std::string& role, const std::string& pace);
 
 // GET /results/summary's "methods": trials are added a page at a time and only running sums
 // are kept, so a request's memory does not grow with the store (holding every ended trial did,
-// and glibc kept each new peak: the soak's RSS trend, issue 9 §4).
+// and glibc kept each new peak: the RSS trend of the 30-minute soak).
 class ResultsSummary {
 public:
   void add(const db::Trial& t);  // counts only ended trials (hit, failed)
