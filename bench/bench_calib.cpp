@@ -1,4 +1,4 @@
-// Training a calibration model on the standard protocol (issue 3 §2): 4 blocks × 8 trials of
+// Training a calibration model on the standard protocol: 4 blocks × 8 trials of
 // 7.14 s (7 s of flicker + the 0.14 s latency), 9 channels, 512 Hz — zero-phase filtering,
 // 416 windows of CCA + PSD, the 44-cell grid with 4 folds, the refit. The synthetic trials
 // are generated once, seeded, before timing.

@@ -1,5 +1,5 @@
 // The virtual subject's generation speed: "x_realtime" is seconds of 9-channel EEG produced
-// per second of one core (issue 4 asks for >= 1000).
+// per second of one core (the target is >= 1000).
 #include <benchmark/benchmark.h>
 
 #include <memory>

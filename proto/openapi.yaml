@@ -3,7 +3,7 @@ info:
   title: SSVEP Reach service
   version: 1.0.0
   description: |
-    REST API of `reach serve` (issue 6 §2–3). Every body is JSON (snake_case), except the
+    REST API of `reach serve`. Every body is JSON (snake_case), except the
     recording upload (application/octet-stream), `/trials.csv` (text/csv) and `/metrics`
     (Prometheus text). Times are ISO-8601 UTC strings ending in `Z`; ids are integers > 0.
 
@@ -835,7 +835,7 @@ paths:
         Same filters and paging as GET /trials (the page is of trials; every step of each).
         The `next` cursor is in the `X-Next-After` response header (absent on the last page).
         Header row, exactly (units in the names):
-        `trial_id,session_id,subject_id,method,task,index,attempt,status,k,t_s,class,rho_0,rho_1,rho_2,rho_3,alpha,d,speed_px_s,vx_px_s,vy_px_s,cursor_x_px,cursor_y_px,target_x_px,target_y_px,tcp_x_mm,tcp_y_mm,tcp_z_mm,projected_x_mm,projected_y_mm,tracking_error_mm`
+        `trial_id,session_id,subject_id,method,task,index,attempt,status,k,t_s,class,rho_0,rho_1,rho_2,rho_3,alpha,d,speed_px_s,vx_px_s,vy_px_s,cursor_x_px,cursor_y_px,target_x_px,target_y_px,tcp_x_mm,tcp_y_mm,tcp_z_mm,projected_x_mm,projected_y_mm,tracking_error_mm,gaze,gaze_changes`
         RFC 4180 (comma, CRLF line ends, strings quoted only when needed), numbers with up to
         17 significant digits. A trial without steps gives no rows.
       security: [{bearer: []}]
@@ -902,7 +902,7 @@ paths:
     post:
       operationId: startExperiment
       tags: [experiments]
-      summary: Run the paper's study on a virtual cohort (issue 8) in the background.
+      summary: Run the paper's study on a virtual cohort in the background.
       description: |
         For each virtual subject 1..N: the calibration, then the single- and multi-target tasks
         with each method (counter-balanced order), on simulated clocks, one subject at a time at

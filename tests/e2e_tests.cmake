@@ -1,4 +1,4 @@
-# Browser tests of the web client (issue 7): Node's test runner drives Debian's Chromium through
+# Browser tests of the web client: Node's test runner drives Debian's Chromium through
 # playwright-core (from web/node_modules) against a real `reach serve` on a free loopback port
 # with a temporary database, serving the client built into ${CMAKE_BINARY_DIR}/web. Screenshots
 # of every page go to ${CMAKE_BINARY_DIR}/e2e-screenshots. They need node and /usr/bin/chromium

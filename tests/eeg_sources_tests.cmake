@@ -1,4 +1,4 @@
-# EEG sources (issue 4): the source interface, the virtual subject, file replay.
+# EEG sources: the source interface, the virtual subject, file replay.
 reach_test(test_eeg_sources
   SOURCES unit/test_eeg_sources.cpp unit/test_montage_source.cpp unit/test_raw_recording.cpp
   LIBS reach_eeg

@@ -1,4 +1,4 @@
-# The libFuzzer targets replayed in every build (issue 9 §2): each target's corpus and a fixed
+# The libFuzzer targets replayed in every build: each target's corpus and a fixed
 # set of its mutations (tests/fuzz/replay_main.cpp), so CI runs every target for a bounded time;
 # `make fuzz` explores with coverage in a clang build.
 function(reach_fuzz_replay NAME MUTATIONS)

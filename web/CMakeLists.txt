@@ -1,4 +1,4 @@
-# The browser client (issue 7): `npm ci` into web/node_modules whenever package-lock.json
+# The browser client: `npm ci` into web/node_modules whenever package-lock.json
 # changes (a stamp inside node_modules, so deleting node_modules reinstalls), then a strict
 # TypeScript check and `vite build` into ${CMAKE_BINARY_DIR}/web, where `reach serve` finds it
 # by default. Part of ALL, so `make build` produces it. Everything is bundled: no CDN at run time.

@@ -49,7 +49,7 @@ Runner add_serve_command(CLI::App& app) {
     // 6.1 and 0.75 MiB, made on an HTTP worker and freed when the session ends. glibc's
     // dynamic mmap threshold rises to the largest block freed, so after the first session
     // those blocks were carved from the workers' arenas, which fragmented and crept up by
-    // ~6 MiB steps (issue 9 §4 soak). A fixed threshold (it also turns off the dynamic
+    // ~6 MiB steps (the 30-minute soak). A fixed threshold (it also turns off the dynamic
     // one) keeps blocks of 512 KiB and more in their own mappings, returned to the OS when
     // freed; per-step allocations are far smaller, so they stay in the arenas.
     mallopt(M_MMAP_THRESHOLD, 512 * 1024);

@@ -1,6 +1,6 @@
 #pragma once
-// The study's analysis over what the service stored (issue 8 §4: "it reads the database, not
-// the simulator"): sessions of real people, or experiments the server ran.
+// The study's analysis over what the service stored (it reads the database, not the
+// simulator): sessions of real people, or experiments the server ran.
 #include <filesystem>
 
 #include "reach/study/report.hpp"

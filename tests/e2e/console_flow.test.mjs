@@ -1,4 +1,4 @@
-// The operator's and the supervisor's path through a real browser (issue 7 §4): sign in with
+// The operator's and the supervisor's path through a real browser: sign in with
 // the admin token, create a subject, run a fast calibration on a virtual subject and read its
 // report, start a real-time session on a virtual subject, see the cursor move and the 3-D arm
 // follow, watch the same session from a second browser context as a supervisor (no controls,

@@ -1,4 +1,4 @@
-// The stimulus page's own frame log (issue 7 §4): over >= 2 s of flicker, each of the 8
+// The stimulus page's own frame log: over >= 2 s of flicker, each of the 8
 // stimuli's luminance sequence has its stimulus frequency as the dominant frequency (+-0.1 Hz,
 // periodogram on a 0.005 Hz grid at the frames' real rAF times) and its maximum is the
 // stimulus's peak luminance (255 or 180, as far as sampling at R allows).

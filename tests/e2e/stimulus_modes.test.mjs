@@ -1,4 +1,4 @@
-// The stimulus screen's two interactive modes against a real server (issue 7 §1):
+// The stimulus screen's two interactive modes against a real server:
 // - calibration: the red cue square around the cued stimulus, then all stimuli flicker, with
 //   block/trial progress (a real-time calibration, watched through its first trial);
 // - pointer as gaze: resting the mouse on the "right" stimulus of a gaze session drives the

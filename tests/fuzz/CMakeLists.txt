@@ -1,4 +1,4 @@
-# libFuzzer targets (issue 9 §2), built with -DREACH_FUZZ=ON by clang; scripts/run-fuzz runs them
+# libFuzzer targets, built with -DREACH_FUZZ=ON by clang; scripts/run-fuzz runs them
 # against tests/fuzz/corpus/<target>/. Every library they link is built with
 # -fsanitize=fuzzer-no-link,address,undefined (root CMakeLists.txt), so coverage reaches into it.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)

@@ -1,4 +1,4 @@
-// The fuzz targets without libFuzzer, for `make test` (issue 9 §2: each target runs in CI for a
+// The fuzz targets without libFuzzer, for `make test` (each target runs in CI for a
 // bounded time on its committed corpus): every corpus file once, then a fixed number of
 // mutations of them (bit flips, byte changes, inserts, deletes, truncations, splices) from a
 // fixed seed, so a run is the same everywhere. A crash, an abort or an escaping exception fails

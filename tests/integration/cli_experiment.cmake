@@ -1,5 +1,5 @@
-# `reach experiment --json --out DIR` on 2 virtual subjects: the summary object of issue 8 §2
-# (three methods × eight metrics, an ANOVA per metric, wall_s) and the files of the report.
+# `reach experiment --json --out DIR` on 2 virtual subjects: the summary object (three methods
+# × eight metrics, an ANOVA per metric, wall_s) and the files of the report.
 set(dir "${WORK}/cli_experiment_out")
 file(REMOVE_RECURSE "${dir}")
 execute_process(COMMAND "${REACH}" experiment --subjects 2 --seed 3 --jobs 2 --json --out "${dir}"

@@ -42,7 +42,7 @@ TEST(PublishedAccuracy, Lin2007Cca_EverySubjectMatchesThePublishedCount) {
   for (const auto& s : r.subjects) {
     const auto [correct, n] = published.at(s.subject);
     EXPECT_EQ(s.n, n) << "S" << s.subject;
-    // The issue allows one trial; this implementation reproduces every count exactly.
+    // A difference of one trial would be acceptable; this implementation reproduces every count exactly.
     EXPECT_EQ(s.correct, correct) << "S" << s.subject << " published " << correct << "/" << n;
   }
   // Stored ITR of S1 (bits/min, T = 4 s): 16.32.

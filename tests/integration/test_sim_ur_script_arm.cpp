@@ -242,7 +242,7 @@ TEST(SimUrScriptArm, LostConnection_IsReportedAndReconnected) {
   EXPECT_TRUE(fake.invalid().empty());
 }
 
-// Issue 9 §1: the connection drops while the arm moves. The robot stops on its own (every
+// The connection drops while the arm moves. The robot stops on its own (every
 // speedl carries t <= the watchdog, after which the controller decelerates), the adapter
 // reports the arm stopped and disconnected at once, and after the reconnect nothing resumes:
 // no command is re-sent until the caller sends a new one.

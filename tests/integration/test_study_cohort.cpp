@@ -1,5 +1,5 @@
-// The paper's comparison on a small virtual cohort (4 subjects, the full protocol): the checks
-// of issue 8 §4. They compare the simulation with the paper; they are not tuned to pass. The
+// The paper's comparison on a small virtual cohort (4 subjects, the full protocol): the paper's
+// four checks. They compare the simulation with the paper; they are not tuned to pass. The
 // numbers are printed whether they agree or not; where they do not, the report must give a
 // measured reason.
 #include <algorithm>
@@ -44,7 +44,7 @@ const Cohort& cohort() {
   return c;
 }
 
-// Issue 8 §4: each of the paper's orderings holds on the cohort, or the report says why not —
+// Each of the paper's orderings holds on the cohort, or the report says why not —
 // a reason measured from the steps, not "no cause found". The strict comparisons are printed
 // above either way (and by `make paper-check`).
 void expect_agrees_or_explained(const std::string& key) {

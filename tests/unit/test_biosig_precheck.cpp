@@ -1,4 +1,4 @@
-// read_biosig's header precheck (issue 9): GDF / EDF / BDF headers that announce more than the
+// read_biosig's header precheck: GDF / EDF / BDF headers that announce more than the
 // file holds, or absurd values, are refused with a DataError naming the field before libbiosig's
 // sopen() allocates what they say. The files are built here byte by byte; each refusal test
 // checks for a message only the precheck writes (libbiosig's own would be e.g. "reading GDF
@@ -222,7 +222,7 @@ TEST(BiosigPrecheck, AtMostEightBytesAfterTheRecords_AreIgnoredLikeLibbiosig) {
 }
 
 // ------------------------------------------------------------------------------------------------
-// fuzz_biosig's OOM input (issue 9): GDF 1.25 whose event table announced 3224474624 events; libbiosig
+// fuzz_biosig's OOM input: GDF 1.25 whose event table announced 3224474624 events; libbiosig
 // reallocs 8 + 6 N bytes (computed in 32 bits: 2.0 GiB) before reading them.
 // ------------------------------------------------------------------------------------------------
 TEST(BiosigPrecheck, FuzzFoundOom_EventCountOf3224474624_IsRefusedNamingTheCount) {

@@ -1,4 +1,4 @@
-// GET /results/summary's running sums (issue 9 §4: the summary no longer holds every trial).
+// GET /results/summary's running sums (the summary does not hold every trial).
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 

@@ -1,4 +1,4 @@
-// The live panels of one session (issue 7 §2, §3): workspace with the cursor trail (one dot
+// The live panels of one session: workspace with the cursor trail (one dot
 // per step, Fig. 7), speed and velocity over the trial (Fig. 8), the current class, d and
 // alerts, the 3-D arm, and the trials so far. The console shows it with controls; the
 // supervisor view without (read-only: it never sends anything but ping).

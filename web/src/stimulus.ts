@@ -1,4 +1,4 @@
-// The stimulation screen (issue 7 §1). One 2-D canvas redrawn on every requestAnimationFrame:
+// The stimulation screen. One 2-D canvas redrawn on every requestAnimationFrame:
 // the 8 flickering squares, the workspace with its white edges, the red target and the white
 // cursor. Nothing in the frame callback waits for the network: messages only update state
 // that the next frame reads.

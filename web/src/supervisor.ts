@@ -1,4 +1,4 @@
-// The supervisor view (issue 7 §3): the live sessions, and a read-only live view of one of
+// The supervisor view: the live sessions, and a read-only live view of one of
 // them (the same panels and 3-D arm, no controls). Works with a supervisor token from another
 // machine; the live socket reconnects by itself and shows "reconnecting".
 import { errorText } from "./api";

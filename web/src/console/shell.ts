@@ -1,4 +1,4 @@
-// The operator console (issue 7 §2): sign-in, the header, the subject list and the subject
+// The operator console: sign-in, the header, the subject list and the subject
 // view's tabs (calibration, models, sessions, results), or the tokens view for an admin. Each
 // tab is a module of its own; this shell switches between them and cleans up after them.
 import type { Api } from "../api";

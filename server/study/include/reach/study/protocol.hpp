@@ -1,5 +1,5 @@
 #pragma once
-// The paper's protocol (method.md §9, issue 8 §1) on a cohort of virtual subjects, headless:
+// The paper's protocol (method.md §9) on a cohort of virtual subjects, headless:
 // per subject the calibration (4 blocks × 8 trials) and training, then the single-target task
 // (8 targets, the same for the three methods, failed trials repeated) and the multi-target
 // task (3 trials × 3 targets, the same for the three methods), each method in the subject's

@@ -37,8 +37,8 @@ const std::vector<PaperValue>& paper_values();
 // without steps or subjects.
 double deceleration_chance(const ReportInputs& in);
 
-// What lies behind a disagreement with the paper, measured from the step table (issue 8 §4:
-// "or the report says why not"). NaN where the steps or subjects are missing.
+// What lies behind a disagreement with the paper, measured from the step table (so the report
+// says why a check does not hold). NaN where the steps or subjects are missing.
 struct PhaseTimes {
   double approach_s = std::numeric_limits<double>::quiet_NaN();  // target shown → first within the 30 px hit radius
   double hold_s = std::numeric_limits<double>::quiet_NaN();      // first within it → the hit (4 steps inside)
@@ -54,7 +54,7 @@ struct Diagnostics {
 };
 Diagnostics diagnose(const ReportInputs& in);
 
-// The paper's four checks (issue 8 §4), each with the reason when ours disagrees.
+// The paper's four checks, each with the reason when ours disagrees.
 struct PaperCheck {
   std::string key;   // single_reaching_time_s, multi_reaching_time_s, single_last4_distance_px, deceleration_success
   bool agrees = false;
@@ -73,8 +73,8 @@ std::vector<std::pair<std::string, std::string>> figures(const ReportInputs& in,
 // Throws Error("study.io", …) when a file cannot be written.
 void write_report(const std::string& dir, const ReportInputs& in, const Analysis& a);
 
-// Issue 8 §2: {"methods": {m: {8 metrics}}, "anova": {metric: {"F", "p"}}, "wall_s"}; NaN → null.
-// p is the reported one (Greenhouse–Geisser corrected where sphericity was rejected).
+// The summary object: {"methods": {m: {8 metrics}}, "anova": {metric: {"F", "p"}}, "wall_s"};
+// NaN → null. p is the reported one (Greenhouse–Geisser corrected where sphericity was rejected).
 nlohmann::json summary_json(const Analysis& a, double wall_s);
 
 }  // namespace reach::study
