@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "reach/db/store.hpp"
+#include "reach/service/views.hpp"
 
 namespace reach::app {
 namespace {
@@ -37,26 +38,14 @@ template <class T, class F> std::vector<T> all_pages(F&& page_of) {
 
 study::TrialRow trial_row(const db::Trial& t, const std::string& subject, int order) {
   study::TrialRow r;
+  static_cast<task::TrialMetrics&>(r) = service::metrics_from_json(t.metrics);
+  r.status = t.status;  // the trial's own column: an aborted trial's metrics may be absent
   r.subject = subject;
   r.method = t.method;
   r.task = t.task;
   r.order = order;
   r.trial_index = t.index;
   r.attempt = t.attempt;
-  r.status = t.status;
-  const json& m = t.metrics.is_object() ? t.metrics : json::object();
-  if (m.contains("reaching_time_s") && m["reaching_time_s"].is_number()) r.reaching_time_s = m["reaching_time_s"].get<double>();
-  r.final_distance_px = number_or(m, "final_distance_px", 0.0);
-  r.last4_distance_px = number_or(m, "last4_distance_px", 0.0);
-  if (m.contains("deceleration_success") && m["deceleration_success"].is_boolean())
-    r.deceleration_success = m["deceleration_success"].get<bool>();
-  r.failures = integer_or(m, "failures", 0);
-  r.targets_hit = integer_or(m, "targets_hit", 0);
-  r.n_steps = integer_or(m, "n_steps", 0);
-  r.tracking_error_mean_mm = number_or(m, "tracking_error_mean_mm", 0.0);
-  r.tracking_error_final_mm = number_or(m, "tracking_error_final_mm", 0.0);
-  r.tracking_error_mean_norm = number_or(m, "tracking_error_mean_norm", 0.0);
-  r.tracking_error_final_norm = number_or(m, "tracking_error_final_norm", 0.0);
   return r;
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // Small helpers shared by the unit tests: a self-removing temporary directory, seeded
-// Gaussian matrices, and the message of an expected reach::Error.
+// Gaussian matrices, a synthetic SSVEP window, and the message of an expected reach::Error.
+#include <cmath>
 #include <exception>
 #include <filesystem>
 #include <functional>
@@ -46,6 +47,20 @@ inline Eigen::MatrixXd gaussian(int rows, int cols, unsigned seed) {
   for (Eigen::Index j = 0; j < x.cols(); ++j)
     for (Eigen::Index i = 0; i < x.rows(); ++i) x(i, j) = n(rng);
   return x;
+}
+
+// An SSVEP-like window of n samples from sample t0 at fs: each channel its own mix of the
+// response at f and 2f (own phases), plus N(0, noise_sd²) noise.
+inline Eigen::MatrixXd mixed_ssvep(double f, int channels, int n, double fs, double noise_sd, unsigned seed,
+                                   long t0 = 0) {
+  constexpr double kTwoPi = 6.283185307179586;
+  Eigen::MatrixXd src(2, n);
+  for (int i = 0; i < n; ++i) {
+    src(0, i) = std::sin(kTwoPi * f * static_cast<double>(t0 + i) / fs + 0.3);
+    src(1, i) = 0.5 * std::sin(kTwoPi * 2.0 * f * static_cast<double>(t0 + i) / fs + 1.1);
+  }
+  const Eigen::MatrixXd mix = gaussian(channels, 2, seed + 1000);
+  return mix * src + noise_sd * gaussian(channels, n, seed);
 }
 
 // Runs f, expects a reach::Error of type E with the given code, returns its message.

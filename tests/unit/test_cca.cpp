@@ -20,16 +20,8 @@ constexpr double kPi = std::numbers::pi;
 
 using reach::testing::gaussian;
 
-// An SSVEP-like window: each channel a different mix of the response at f and 2f (own
-// phases), plus Gaussian noise of the given standard deviation.
 Eigen::MatrixXd ssvep(double f, int channels, int n, double fs, double noise_sd, unsigned seed) {
-  Eigen::MatrixXd src(2, n);
-  for (int i = 0; i < n; ++i) {
-    src(0, i) = std::sin(2.0 * kPi * f * i / fs + 0.3);
-    src(1, i) = 0.5 * std::sin(2.0 * kPi * 2.0 * f * i / fs + 1.1);
-  }
-  const Eigen::MatrixXd mix = gaussian(channels, 2, seed + 1000);
-  return mix * src + noise_sd * gaussian(channels, n, seed);
+  return reach::testing::mixed_ssvep(f, channels, n, fs, noise_sd, seed);
 }
 
 int argmax(const Eigen::VectorXd& v) {

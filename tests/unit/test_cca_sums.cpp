@@ -23,13 +23,7 @@ using reach::testing::gaussian;
 
 // Channels mixing an SSVEP at f (and 2f) with its own phase, noise, and per-channel offsets.
 Eigen::MatrixXd ssvep(double f, int channels, int n, double fs, long t0, unsigned seed) {
-  Eigen::MatrixXd src(2, n);
-  for (int i = 0; i < n; ++i) {
-    const double t = static_cast<double>(t0 + i) / fs;
-    src(0, i) = std::sin(2.0 * kPi * f * t + 0.3);
-    src(1, i) = 0.5 * std::sin(2.0 * kPi * 2.0 * f * t + 1.1);
-  }
-  Eigen::MatrixXd x = gaussian(channels, 2, seed + 1000) * src + 1.5 * gaussian(channels, n, seed);
+  Eigen::MatrixXd x = reach::testing::mixed_ssvep(f, channels, n, fs, 1.5, seed, t0);
   x.colwise() += 5.0 * Eigen::VectorXd::LinSpaced(channels, -1.0, 1.0);
   return x;
 }

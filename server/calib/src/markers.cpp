@@ -57,7 +57,7 @@ struct CuedOnsets {
 CuedOnsets cued_onsets(const std::vector<eeg::Event>& events, const ProtocolMarkers& markers, int n_stimuli,
                        double fs) {
   CuedOnsets w;
-  std::optional<std::int64_t> cue_sample;
+  std::int64_t cue_sample = -1;  // the open cue, -1: none (event samples are >= 0)
   int cue_stimulus = -1;
   for (const auto& e : events) {
     for (std::size_t k = 0; k < markers.cue.size(); ++k)
@@ -67,16 +67,16 @@ CuedOnsets cued_onsets(const std::vector<eeg::Event>& events, const ProtocolMark
       }
     for (int s = 0; s < n_stimuli; ++s) {
       if (!markers.flicker[static_cast<std::size_t>(s)].matches(e)) continue;
-      if (!cue_sample)
+      if (cue_sample < 0)
         throw MarkerError("events.cue", "the flicker of stimulus " + std::to_string(s) + " at " + at_time(e.sample, fs) +
                                             " has no cue marker before it");
       if (cue_stimulus >= 0 && cue_stimulus != s)
-        throw MarkerError("events.cue", "the cue at " + at_time(*cue_sample, fs) + " names stimulus " +
+        throw MarkerError("events.cue", "the cue at " + at_time(cue_sample, fs) + " names stimulus " +
                                             std::to_string(cue_stimulus) + " but stimulus " + std::to_string(s) +
                                             " flickers after it");
       w.flickers.push_back({e.sample, e.duration_samples > 0 ? e.duration_samples : std::lround(markers.flicker_s * fs), s});
-      w.cues.push_back(*cue_sample);
-      cue_sample.reset();
+      w.cues.push_back(cue_sample);
+      cue_sample = -1;
     }
   }
   return w;

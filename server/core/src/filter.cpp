@@ -55,21 +55,25 @@ Zpk lp2hp(const Zpk& f, double wo) {
   return r;
 }
 
+// The roots s ± √(s² − wo²) of each mapped root s = map(x): all the "+" roots, then the "−" ones
+// (scipy's order), appended to out.
+template <class Map> void split_roots(const std::vector<cd>& in, double wo, Map map, std::vector<cd>& out) {
+  std::vector<cd> lo, hi;
+  for (cd x : in) {
+    const cd s = map(x);
+    const cd root = std::sqrt(s * s - wo * wo);
+    lo.push_back(s + root);
+    hi.push_back(s - root);
+  }
+  out.insert(out.end(), lo.begin(), lo.end());
+  out.insert(out.end(), hi.begin(), hi.end());
+}
+
 Zpk lp2bp(const Zpk& f, double wo, double bw) {
   Zpk r;
-  auto split = [&](const std::vector<cd>& in, std::vector<cd>& out) {
-    std::vector<cd> lo, hi;
-    for (cd x : in) {
-      cd s = x * (bw / 2.0);
-      cd root = std::sqrt(s * s - wo * wo);
-      lo.push_back(s + root);
-      hi.push_back(s - root);
-    }
-    out.insert(out.end(), lo.begin(), lo.end());
-    out.insert(out.end(), hi.begin(), hi.end());
-  };
-  split(f.z, r.z);
-  split(f.p, r.p);
+  const auto map = [bw](cd x) { return x * (bw / 2.0); };
+  split_roots(f.z, wo, map, r.z);
+  split_roots(f.p, wo, map, r.p);
   r.z.resize(r.z.size() + (f.p.size() - f.z.size()), cd(0.0));
   r.k = f.k * std::pow(bw, static_cast<double>(f.p.size() - f.z.size()));
   return r;
@@ -77,19 +81,9 @@ Zpk lp2bp(const Zpk& f, double wo, double bw) {
 
 Zpk lp2bs(const Zpk& f, double wo, double bw) {
   Zpk r;
-  auto split = [&](const std::vector<cd>& in, std::vector<cd>& out) {
-    std::vector<cd> lo, hi;
-    for (cd x : in) {
-      cd s = (bw / 2.0) / x;
-      cd root = std::sqrt(s * s - wo * wo);
-      lo.push_back(s + root);
-      hi.push_back(s - root);
-    }
-    out.insert(out.end(), lo.begin(), lo.end());
-    out.insert(out.end(), hi.begin(), hi.end());
-  };
-  split(f.z, r.z);
-  split(f.p, r.p);
+  const auto map = [bw](cd x) { return (bw / 2.0) / x; };
+  split_roots(f.z, wo, map, r.z);
+  split_roots(f.p, wo, map, r.p);
   const std::size_t degree = f.p.size() - f.z.size();
   for (std::size_t i = 0; i < degree; ++i) r.z.push_back(cd(0.0, wo));
   for (std::size_t i = 0; i < degree; ++i) r.z.push_back(cd(0.0, -wo));

@@ -72,31 +72,24 @@ void VelocityLaw::reset() {
   last_speed_ = 0.0;
 }
 
+Eigen::Vector2d VelocityLaw::advance(int class_index, double speed_px_s, bool attenuate) {
+  last_speed_ = speed_px_s;
+  const Eigen::Vector2d v_d = direction_velocity(class_index, speed_px_s);
+  velocity_ = attenuate ? attenuated_velocity(velocity_, previous_class_, class_index, v_d) : v_d;
+  previous_class_ = class_index;
+  return velocity_;
+}
+
 ProposedLaw::ProposedLaw(SpeedFunction speed) : speed_(speed) {}
 
-Eigen::Vector2d ProposedLaw::step(int class_index, double d) {
-  last_speed_ = speed_(d);
-  velocity_ = attenuated_velocity(velocity_, previous_class_, class_index, direction_velocity(class_index, last_speed_));
-  previous_class_ = class_index;
-  return velocity_;
+Eigen::Vector2d ProposedLaw::step(int class_index, double d) { return advance(class_index, speed_(d), true); }
+
+ConstantSpeedLaw::ConstantSpeedLaw(double v_cons_px_s, bool attenuates) : v_cons_(v_cons_px_s), attenuates_(attenuates) {
+  check_speed("v_cons_px_s", v_cons_px_s);
 }
 
-DavLaw::DavLaw(double v_cons_px_s) : v_cons_(v_cons_px_s) { check_speed("v_cons_px_s", v_cons_px_s); }
-
-Eigen::Vector2d DavLaw::step(int class_index, double /*d*/) {
-  last_speed_ = v_cons_;
-  velocity_ = attenuated_velocity(velocity_, previous_class_, class_index, direction_velocity(class_index, v_cons_));
-  previous_class_ = class_index;
-  return velocity_;
-}
-
-DvLaw::DvLaw(double v_cons_px_s) : v_cons_(v_cons_px_s) { check_speed("v_cons_px_s", v_cons_px_s); }
-
-Eigen::Vector2d DvLaw::step(int class_index, double /*d*/) {
-  last_speed_ = v_cons_;
-  velocity_ = direction_velocity(class_index, v_cons_);
-  previous_class_ = class_index;
-  return velocity_;
+Eigen::Vector2d ConstantSpeedLaw::step(int class_index, double /*d*/) {
+  return advance(class_index, v_cons_, attenuates_);
 }
 
 std::unique_ptr<VelocityLaw> make_velocity_law(ControlMethod method, const SpeedFunction& speed, double v_cons_px_s) {

@@ -40,21 +40,6 @@ json experiment_json(const db::Experiment& e) {
 
 namespace {
 
-json metrics_of(const study::TrialRow& t) {
-  return {{"status", t.status},
-          {"reaching_time_s", opt(t.reaching_time_s)},
-          {"final_distance_px", t.final_distance_px},
-          {"last4_distance_px", t.last4_distance_px},
-          {"deceleration_success", t.deceleration_success ? json(*t.deceleration_success) : json(nullptr)},
-          {"failures", t.failures},
-          {"targets_hit", t.targets_hit},
-          {"n_steps", t.n_steps},
-          {"tracking_error_mean_mm", t.tracking_error_mean_mm},
-          {"tracking_error_final_mm", t.tracking_error_final_mm},
-          {"tracking_error_mean_norm", t.tracking_error_mean_norm},
-          {"tracking_error_final_norm", t.tracking_error_final_norm}};
-}
-
 // One simulated subject into the store: a subject, one finished session per (method, task),
 // its trials with metrics and their steps.
 void store_subject(db::Store& store, std::int64_t experiment_id, const study::SubjectData& d, std::uint64_t seed) {
@@ -113,7 +98,7 @@ void store_subject(db::Store& store, std::int64_t experiment_id, const study::Su
     const auto inserted = store.insert_trial(rec);
     for (auto& st : trial_steps) st.trial_id = inserted.id;
     store.insert_steps(trial_steps);
-    store.finish_trial(inserted.id, t.status, metrics_of(t), trial_steps.empty() ? 0.0 : trial_steps.back().t_s);
+    store.finish_trial(inserted.id, t.status, metrics_json(t), trial_steps.empty() ? 0.0 : trial_steps.back().t_s);
   }
   for (const auto& [key, id] : sessions) store.set_session_state(id, "finished");
 }

@@ -120,6 +120,31 @@ json metrics_json(const task::TrialMetrics& m) {
           {"tracking_error_final_norm", num(m.tracking_error_final_norm)}};
 }
 
+task::TrialMetrics metrics_from_json(const json& j) {
+  task::TrialMetrics m;
+  if (!j.is_object()) return m;
+  const auto real = [&](const char* key, double& out) {
+    if (const auto it = j.find(key); it != j.end() && it->is_number()) out = it->get<double>();
+  };
+  const auto integer = [&](const char* key, int& out) {
+    if (const auto it = j.find(key); it != j.end() && it->is_number_integer()) out = it->get<int>();
+  };
+  if (const auto it = j.find("status"); it != j.end() && it->is_string()) m.status = it->get<std::string>();
+  if (const auto it = j.find("reaching_time_s"); it != j.end() && it->is_number()) m.reaching_time_s = it->get<double>();
+  if (const auto it = j.find("deceleration_success"); it != j.end() && it->is_boolean())
+    m.deceleration_success = it->get<bool>();
+  real("final_distance_px", m.final_distance_px);
+  real("last4_distance_px", m.last4_distance_px);
+  integer("failures", m.failures);
+  integer("targets_hit", m.targets_hit);
+  integer("n_steps", m.n_steps);
+  real("tracking_error_mean_mm", m.tracking_error_mean_mm);
+  real("tracking_error_final_mm", m.tracking_error_final_mm);
+  real("tracking_error_mean_norm", m.tracking_error_mean_norm);
+  real("tracking_error_final_norm", m.tracking_error_final_norm);
+  return m;
+}
+
 db::Step to_db_step(const core::Step& s, std::int64_t trial_id) {
   db::Step d;
   static_cast<core::Step&>(d) = s;

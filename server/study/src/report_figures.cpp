@@ -111,6 +111,19 @@ svg::Canvas fig5b(const ReportInputs& in) {
   return c;
 }
 
+// The pixel path of one pair of a step's columns, every step of a trial, under axes a.
+struct Path {
+  std::vector<double> x, y;
+};
+Path path(const std::vector<const StepRow*>& rows, const svg::Axes& a, double core::Step::*x, double core::Step::*y) {
+  Path p;
+  for (const StepRow* s : rows) {
+    p.x.push_back(a.px(s->*x));
+    p.y.push_back(a.py(s->*y));
+  }
+  return p;
+}
+
 svg::Canvas fig7(const Shown& sh) {
   svg::Canvas c(980, 420);
   svg::Axes scr{60, 50, 530, 310, 0, 1060, 0, 620, true};
@@ -139,18 +152,14 @@ svg::Canvas fig7(const Shown& sh) {
       c.circle(scr.px(530), scr.py(310), 4, "#000");
       target_drawn = true;
     }
-    std::vector<double> xs{scr.px(530)}, ys{scr.py(310)}, ax, ay, bx, by;
-    for (const StepRow* s : rows) {
-      xs.push_back(scr.px(s->cursor_x_px));
-      ys.push_back(scr.py(s->cursor_y_px));
-      ax.push_back(rob.px(s->tcp_y_mm));
-      ay.push_back(rob.py(s->tcp_x_mm));
-      bx.push_back(rob.px(s->projected_y_mm));
-      by.push_back(rob.py(s->projected_x_mm));
-    }
-    c.polyline(xs, ys, svg::method_colour(j), 2);
-    c.polyline(ax, ay, svg::method_colour(j), 2);
-    c.polyline(bx, by, svg::method_colour(j), 1, "4,3");
+    Path cursor = path(rows, scr, &core::Step::cursor_x_px, &core::Step::cursor_y_px);
+    cursor.x.insert(cursor.x.begin(), scr.px(530));  // from the centre, where every trial starts
+    cursor.y.insert(cursor.y.begin(), scr.py(310));
+    const Path tcp = path(rows, rob, &core::Step::tcp_y_mm, &core::Step::tcp_x_mm);
+    const Path board = path(rows, rob, &core::Step::projected_y_mm, &core::Step::projected_x_mm);
+    c.polyline(cursor.x, cursor.y, svg::method_colour(j), 2);
+    c.polyline(tcp.x, tcp.y, svg::method_colour(j), 2);
+    c.polyline(board.x, board.y, svg::method_colour(j), 1, "4,3");
   }
   legend(c, 60, 405);
   return c;
@@ -175,17 +184,13 @@ svg::Canvas fig8(const Shown& sh, double v_cons) {
     c.text(sp.px(t_max) - 4, sp.py(v_cons) - 4, "v_{cons} " + fmt(v_cons, 1), 10, "end");
   }
   for (int j = 0; j < 3; ++j) {
-    std::vector<double> t, v, tx, vx, vy;
-    for (const StepRow* s : sh.per_method[j]) {
-      t.push_back(sp.px(s->t_s));
-      v.push_back(sp.py(s->speed_px_s));
-      tx.push_back(ve.px(s->t_s));
-      vx.push_back(ve.py(s->vx_px_s));
-      vy.push_back(ve.py(s->vy_px_s));
-    }
-    c.polyline(t, v, svg::method_colour(j), 1.5);
-    c.polyline(tx, vx, svg::method_colour(j), 1.5);
-    c.polyline(tx, vy, svg::method_colour(j), 1.2, "4,3");
+    const auto& rows = sh.per_method[j];
+    const Path speed = path(rows, sp, &core::Step::t_s, &core::Step::speed_px_s);
+    const Path vx = path(rows, ve, &core::Step::t_s, &core::Step::vx_px_s);
+    const Path vy = path(rows, ve, &core::Step::t_s, &core::Step::vy_px_s);
+    c.polyline(speed.x, speed.y, svg::method_colour(j), 1.5);
+    c.polyline(vx.x, vx.y, svg::method_colour(j), 1.5);
+    c.polyline(vy.x, vy.y, svg::method_colour(j), 1.2, "4,3");
   }
   legend(c, 60, 385);
   return c;

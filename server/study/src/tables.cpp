@@ -25,24 +25,13 @@ std::string opt(const std::optional<bool>& v) { return v ? (*v ? "1" : "0") : ""
 
 TrialRow trial_row(const std::string& subject, int order, const task::TrialInfo& info, const task::TrialMetrics& m) {
   TrialRow r;
+  static_cast<task::TrialMetrics&>(r) = m;
   r.subject = subject;
   r.method = task::to_string(info.method);
   r.task = task::to_string(info.kind);
   r.order = order;
   r.trial_index = info.trial_index;
   r.attempt = info.attempt;
-  r.status = m.status;
-  r.reaching_time_s = m.reaching_time_s;
-  r.final_distance_px = m.final_distance_px;
-  r.last4_distance_px = m.last4_distance_px;
-  r.deceleration_success = m.deceleration_success;
-  r.failures = m.failures;
-  r.targets_hit = m.targets_hit;
-  r.n_steps = m.n_steps;
-  r.tracking_error_mean_mm = m.tracking_error_mean_mm;
-  r.tracking_error_final_mm = m.tracking_error_final_mm;
-  r.tracking_error_mean_norm = m.tracking_error_mean_norm;
-  r.tracking_error_final_norm = m.tracking_error_final_norm;
   return r;
 }
 

@@ -57,6 +57,10 @@ public:
   double last_speed() const { return last_speed_; }  // px/s, the v of the last step
 
 protected:
+  // One step at speed v: eq. 10, then eq. 11 when `attenuate`; remembered for the next step.
+  Eigen::Vector2d advance(int class_index, double speed_px_s, bool attenuate);
+
+private:
   Eigen::Vector2d velocity_ = Eigen::Vector2d::Zero();
   int previous_class_ = -1;
   double last_speed_ = 0.0;
@@ -73,26 +77,29 @@ private:
   SpeedFunction speed_;
 };
 
-// DAV: eq. 10–11 with constant speed v_cons.
-class DavLaw final : public VelocityLaw {
+// The constant-speed methods, v_cons whatever d: DAV (eq. 10–11) attenuates on a change of
+// class, DV (eq. 10 only) does not.
+class ConstantSpeedLaw : public VelocityLaw {
 public:
-  explicit DavLaw(double v_cons_px_s);
   Eigen::Vector2d step(int class_index, double d) override;
-  std::string name() const override { return "dav"; }
+  std::string name() const override { return attenuates_ ? "dav" : "dv"; }
+
+protected:
+  ConstantSpeedLaw(double v_cons_px_s, bool attenuates);  // throws InvalidArgument for v ≤ 0
 
 private:
   double v_cons_;
+  bool attenuates_;
 };
 
-// DV: eq. 10 only, constant speed v_cons, no attenuation.
-class DvLaw final : public VelocityLaw {
+class DavLaw final : public ConstantSpeedLaw {
 public:
-  explicit DvLaw(double v_cons_px_s);
-  Eigen::Vector2d step(int class_index, double d) override;
-  std::string name() const override { return "dv"; }
+  explicit DavLaw(double v_cons_px_s) : ConstantSpeedLaw(v_cons_px_s, true) {}
+};
 
-private:
-  double v_cons_;
+class DvLaw final : public ConstantSpeedLaw {
+public:
+  explicit DvLaw(double v_cons_px_s) : ConstantSpeedLaw(v_cons_px_s, false) {}
 };
 
 enum class ControlMethod { proposed, dav, dv };

@@ -22,6 +22,9 @@ nlohmann::json trial_json(const db::Trial& t);
 nlohmann::json step_json(const core::Step& s);
 nlohmann::json event_json(const db::Event& e);
 nlohmann::json metrics_json(const task::TrialMetrics& m);
+// The inverse, for metrics read back from the store: a missing or mistyped member keeps its
+// default (an absent reaching time or deceleration stays empty).
+task::TrialMetrics metrics_from_json(const nlohmann::json& j);
 
 db::Step to_db_step(const core::Step& s, std::int64_t trial_id);
 nlohmann::json step_message(const core::Step& s, std::optional<std::int64_t> trial_id);

@@ -14,20 +14,13 @@
 
 namespace reach::study {
 
-struct TrialRow {
+// A trial of the study's table: its metrics and who made it.
+struct TrialRow : task::TrialMetrics {
   std::string subject;                 // any label ("S01", a database id)
   std::string method;                  // "proposed" | "dav" | "dv"
   std::string task;                    // "single" | "multi"
   int order = 0;                       // position of this method in the subject's order (0..2)
   int trial_index = 0, attempt = 0;
-  std::string status;                  // "hit" | "failed" | "aborted"
-  std::optional<double> reaching_time_s;
-  double final_distance_px = 0, last4_distance_px = 0;
-  std::optional<bool> deceleration_success;
-  int failures = 0;                    // failed attempts at this target before this one
-  int targets_hit = 0, n_steps = 0;
-  double tracking_error_mean_mm = 0, tracking_error_final_mm = 0;
-  double tracking_error_mean_norm = 0, tracking_error_final_norm = 0;
 };
 
 TrialRow trial_row(const std::string& subject, int order, const task::TrialInfo& info, const task::TrialMetrics& m);
