@@ -1,9 +1,9 @@
-"""Issue 6 §6 load figures (a benchmark, not a test): 20 `fast` sessions at once plus 50
-WebSocket clients watching one `realtime` session, on this machine. Prints `name: value unit`
-lines: decode-step latency p50/p99 (server histogram), the realtime session's step period
-jitter p99 (server histogram), state-frame delivery latency p50/p99 over the 50 viewers
-(server send time in each frame vs. the viewer's receive time, same clock), frames each viewer
-got and lost, and the server's peak resident memory."""
+"""Load figures (a benchmark, not a test): 20 `fast` sessions at once plus 50 WebSocket clients
+watching one `realtime` session, on this machine. Prints `name: value unit` lines: decode-step
+latency p50/p99 (server histogram), the realtime session's step period jitter p99 (server
+histogram), state-frame delivery latency p50/p99 over the 50 viewers (server send time in each
+frame vs. the viewer's receive time, same clock), frames each viewer got and lost, and the
+server's peak resident memory."""
 import json
 import os
 import statistics
@@ -12,7 +12,7 @@ import threading
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests", "integration", "service"))
-from reach_service import Server, check, wait_for  # noqa: E402
+from reach_service import LIVE, Server  # noqa: E402
 
 N_FAST = int(os.environ.get("REACH_LOAD_FAST", "20"))
 N_VIEWERS = int(os.environ.get("REACH_LOAD_VIEWERS", "50"))
@@ -40,22 +40,10 @@ def quantile_from_metrics(text, name, q):
     return lo, count
 
 
-def rss_kib(pid):
-    with open("/proc/%d/status" % pid) as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1])
-    return 0
-
-
 def main(reach):
-    srv = Server(reach, extra_args=["--max-live-sessions", "64", "--worker-threads", "2"]).start()
-    try:
+    with Server(reach, extra_args=["--max-live-sessions", "64", "--worker-threads", "2"]) as srv:
         tok = srv.admin
-        subject = srv.call("POST", "/api/v1/subjects", tok, {"code": "LOAD"}, expect=201).json()
-        cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % subject["id"], tok,
-                       {"source": {"kind": "virtual", "subject_seed": 1}, "pace": "fast"}, expect=202).json()
-        wait_for(lambda: srv.call("GET", "/api/v1/calibrations/%d" % cal["id"], tok).json()["status"] == "done", 120, "calibration")
+        subject, _ = srv.calibrated_subject(tok, "LOAD", 1)
 
         live = srv.call("POST", "/api/v1/sessions", tok, {"subject_id": subject["id"], "method": "proposed", "task": "multi",
                                                           "source": {"kind": "virtual"}, "pace": "realtime", "seed": 1,
@@ -93,10 +81,10 @@ def main(reach):
         peak = 0
         done_at = None
         while time.time() - t0 < max(WATCH_S, 5):
-            peak = max(peak, rss_kib(srv.proc.pid))
+            peak = max(peak, srv.memory_kib())
             if done_at is None:
-                states = [srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] for s in fast]
-                if all(st not in ("created", "running", "paused") for st in states):
+                states = [srv.session(tok, s["id"])["state"] for s in fast]
+                if all(st not in LIVE for st in states):
                     done_at = time.time() - t0
             time.sleep(1)
         stop.set()
@@ -137,8 +125,6 @@ def main(reach):
                     prev = n
         print("service_load_peak_rss: %.1f MiB" % (peak / 1024.0))
         srv.stop()
-    finally:
-        srv.cleanup()
 
 
 if __name__ == "__main__":

@@ -21,9 +21,9 @@ import numpy as np
 from scipy import signal
 from sklearn.mixture import GaussianMixture
 
+from bench_numpy import FREQS, reference_qs  # the same CCA references (7, 8, 9, 12 Hz x 5 harmonics)
+
 FS = 512.0
-FREQS = (7.0, 8.0, 9.0, 12.0)
-N_H = 5
 WIN = 512
 STEP = 256
 LAT = int(round(0.14 * FS))
@@ -46,17 +46,6 @@ def protocol(rng):
             stimuli.append(s)
             blocks.append(b)
     return trials, np.array(stimuli), np.array(blocks)
-
-
-def references():
-    t = np.arange(WIN) / FS
-    qs, fund = [], []
-    for f in FREQS:
-        y = np.vstack([fn(2 * np.pi * h * f * t) for h in range(1, N_H + 1) for fn in (np.sin, np.cos)])
-        q, _ = np.linalg.qr((y - y.mean(axis=1, keepdims=True)).T)
-        qs.append(q)
-        fund.append(y[:2])
-    return qs, fund
 
 
 def features(trials, stimuli, blocks, sos, qs, fund):
@@ -99,7 +88,7 @@ def posterior_difference(model, x):
 def train(trials, stimuli, blocks):
     sos = np.vstack([signal.butter(4, [5.0, 60.0], btype="bandpass", fs=FS, output="sos"),
                      signal.tf2sos(*signal.iirnotch(50.0, 35.0, fs=FS))])
-    qs, fund = references()
+    qs, fund = reference_qs(WIN, FS)
     x, high, blk, cca_acc = features(trials, stimuli, blocks, sos, qs, fund)
     grid = []
     for k in (1, 2, 3, 4):

@@ -50,9 +50,9 @@ def synthetic_stream(rng, n_channels, n, fs):
     return x
 
 
-def reference_bases(window, fs):
-    """Per frequency: Q (window, 2*N_HARMONICS) of the centred sin/cos references, stacked
-    column-wise, and the fundamental's sin and cos rows for the PSD."""
+def reference_qs(window, fs):
+    """Per frequency: Q (window, 2*N_HARMONICS) of the centred sin/cos references, and the
+    fundamental's sin and cos rows for the PSD (two lists; bench_calib_numpy.py uses them too)."""
     t = np.arange(window) / fs
     qs, fundamentals = [], []
     for f in FREQS:
@@ -60,6 +60,12 @@ def reference_bases(window, fs):
         q, _ = np.linalg.qr((y - y.mean(axis=1, keepdims=True)).T)
         qs.append(q)
         fundamentals.append(y[:2])
+    return qs, fundamentals
+
+
+def reference_bases(window, fs):
+    """reference_qs with the Q's stacked column-wise, for one product with all of them."""
+    qs, fundamentals = reference_qs(window, fs)
     return np.hstack(qs), fundamentals
 
 

@@ -203,15 +203,23 @@ class Checker:
         except ValueError:
             return str(p)
 
+    NOT_JSON = object()
+
+    def read_json(self, f):
+        """The file's JSON, or NOT_JSON with the problem noted."""
+        try:
+            return json.loads(f.read_text(encoding="utf-8"))
+        except ValueError as e:
+            self.fail(f"{self.rel(f)}: not JSON: {e}")
+            return self.NOT_JSON
+
     def check_schemas(self):
         files = _schema_files(self.proto)
         self.counts["schemas"] = len(files)
         docs = {}
         for f in files:
-            try:
-                doc = json.loads(f.read_text(encoding="utf-8"))
-            except ValueError as e:
-                self.fail(f"{self.rel(f)}: not JSON: {e}")
+            doc = self.read_json(f)
+            if doc is self.NOT_JSON:
                 continue
             docs[f.resolve()] = doc
             if doc.get("$schema") != "https://json-schema.org/draft/2020-12/schema":
@@ -239,10 +247,8 @@ class Checker:
             files = sorted((self.proto / "examples" / kind).glob("*.json"))
             self.counts[f"{kind} examples"] = len(files)
             for f in files:
-                try:
-                    ex = json.loads(f.read_text(encoding="utf-8"))
-                except ValueError as e:
-                    self.fail(f"{self.rel(f)}: not JSON: {e}")
+                ex = self.read_json(f)
+                if ex is self.NOT_JSON:
                     continue
                 if not isinstance(ex, dict) or set(ex) != {"schema", "message", "why"} or not ex.get("why"):
                     self.fail(f"{self.rel(f)}: must be exactly {{schema, message, why}} with a non-empty why")

@@ -1,10 +1,14 @@
-"""Drive a real `reach serve` on loopback for the headless tests: start it on a free port with
-its own database, talk REST (requests) and WebSocket (websocket-client), validate against the
-contract in proto/ (scripts/proto_check.py), stop it with a signal."""
+"""Drive a real `reach serve` on loopback for the headless tests and the service benchmarks:
+start it on a free port with its own database, talk REST (requests) and WebSocket
+(websocket-client), validate against the contract in proto/ (scripts/proto_check.py), stop it
+with a signal. `with Server(reach) as srv:` owns the process; its methods do the set-up steps
+the tests share (tokens, subjects, calibrations, waiting for a state)."""
+import contextlib
 import json
 import os
 import shutil
 import signal
+import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -27,8 +31,13 @@ def check(cond, what):
         raise Failure(what)
 
 
+# The states of a session that has not ended yet.
+LIVE = ("created", "running", "paused")
+
+
 class Server:
-    """One `reach serve` process with a fresh var directory (kept when keep=True)."""
+    """One `reach serve` process and its var directory (database, log, recordings): a fresh one,
+    removed at cleanup, unless var_dir names one the caller owns."""
 
     def __init__(self, reach, var_dir=None, extra_args=(), env=None, log_format="json"):
         self.reach = reach
@@ -43,6 +52,9 @@ class Server:
         self.admin = None
 
     def start(self, timeout_s=30):
+        """Starts the process (again, after stop() or kill(): the same var directory, database
+        and admin token) and waits until it serves."""
+        self.port = self.admin = None
         env = {k: v for k, v in os.environ.items() if not k.startswith("REACH_")}
         env.update(self.env or {})
         self.log_path = os.path.join(self.var, "server.log")
@@ -119,6 +131,18 @@ class Server:
         self.proc = None
         return rc
 
+    def kill(self):
+        """SIGKILL, as a crash: nothing of the shutdown runs."""
+        return self.stop(signal.SIGKILL)
+
+    def memory_kib(self, field="VmRSS"):
+        """A memory figure of the process from /proc/<pid>/status (VmRSS, VmHWM), in KiB."""
+        with open("/proc/%d/status" % self.proc.pid) as f:
+            for line in f:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1])
+        raise Failure("no %s for process %d" % (field, self.proc.pid))
+
     def cleanup(self):
         if self.proc is not None:
             self.proc.kill()
@@ -155,6 +179,57 @@ class Server:
             return websocket.create_connection(url, timeout=timeout_s, subprotocols=["reach.v1", "bearer." + token])
         return websocket.create_connection(url + "?token=" + token, timeout=timeout_s)
 
+    # --- the set-up steps the tests share ---
+    def token(self, token, role, label, schema=None):
+        """A new token of `role`, made with `token` (an admin's): its secret."""
+        return self.call("POST", "/api/v1/tokens", token, {"role": role, "label": label}, expect=201,
+                         schema=schema).json()["token"]
+
+    def create_subject(self, token, code, schema=None, **fields):
+        return self.call("POST", "/api/v1/subjects", token, dict(code=code, **fields), expect=201, schema=schema).json()
+
+    def start_calibration(self, token, subject_id, seed, expect=202, **body):
+        """POST a calibration on virtual subject `seed` (pace fast unless `body` says otherwise)."""
+        return self.call("POST", "/api/v1/subjects/%d/calibrations" % subject_id, token,
+                         dict({"source": {"kind": "virtual", "subject_seed": seed}, "pace": "fast"}, **body),
+                         expect=expect).json()
+
+    def wait_ended(self, path, token, key="state", running=LIVE, timeout_s=120, what=None, **call):
+        """GETs `path` until its `key` is none of `running`; that body."""
+        def ended():
+            x = self.call("GET", path, token, **call).json()
+            return x if x[key] not in running else None
+        return wait_for(ended, timeout_s, what or path)
+
+    def wait_calibration(self, token, calibration_id, timeout_s=120, **call):
+        """The calibration once it no longer runs (done or failed)."""
+        return self.wait_ended("/api/v1/calibrations/%d" % calibration_id, token, key="status", running=("running",),
+                               timeout_s=timeout_s, what="calibration %d" % calibration_id, **call)
+
+    def calibrate(self, token, subject_id, seed, timeout_s=120, **call):
+        """A fast calibration on virtual subject `seed`, waited for and checked done."""
+        cal = self.start_calibration(token, subject_id, seed)
+        done = self.wait_calibration(token, cal["id"], timeout_s, **call)
+        check(done["status"] == "done", "calibration %d ended %s: %s" % (cal["id"], done["status"], done.get("error")))
+        return done
+
+    def calibrated_subject(self, token, code, seed, timeout_s=120, **call):
+        """A new subject with an active model from a fast calibration: (subject, calibration)."""
+        subject = self.create_subject(token, code)
+        return subject, self.calibrate(token, subject["id"], seed, timeout_s, **call)
+
+    def session(self, token, session_id):
+        return self.call("GET", "/api/v1/sessions/%d" % session_id, token).json()
+
+    def wait_session_state(self, token, session_id, state, timeout_s, what=None):
+        wait_for(lambda: self.session(token, session_id)["state"] == state, timeout_s,
+                 what or "session %d %s" % (session_id, state))
+
+    def wait_session_end(self, token, session_id, running=LIVE, timeout_s=120, what=None, **call):
+        """The session once its state is none of `running`."""
+        return self.wait_ended("/api/v1/sessions/%d" % session_id, token, running=running, timeout_s=timeout_s,
+                               what=what or "session %d" % session_id, **call)
+
 
 def check_documented(method, path, r):
     """Every real response against openapi.yaml: its operation documents the status, and the
@@ -182,6 +257,36 @@ def validate(schema, instance, what):
         proto_check.validate(schema, instance)
     except Exception as e:  # jsonschema.ValidationError or a missing schema
         raise Failure("%s does not match proto/%s: %s\n%s" % (what, schema, e, json.dumps(instance)[:800]))
+
+
+def check_db(path):
+    """The database file opens with SQLite's integrity and foreign-key checks clean."""
+    con = sqlite3.connect(path)
+    try:
+        check(con.execute("PRAGMA integrity_check").fetchone()[0] == "ok", "integrity_check failed")
+        check(con.execute("PRAGMA foreign_key_check").fetchall() == [], "foreign keys broken")
+    finally:
+        con.close()
+
+
+def experiment_from_db(reach, db):
+    """`reach experiment --from-db`: the study's analysis of what the database holds, as its JSON
+    summary and the text of the report.md it writes."""
+    out = subprocess.run([reach, "experiment", "--from-db", db, "--out", db + "-report"],
+                         capture_output=True, text=True, timeout=120)
+    check(out.returncode == 0, "reach experiment --from-db failed: %s" % out.stderr)
+    with open(os.path.join(db + "-report", "report.md")) as f:
+        return json.loads(out.stdout), f.read()
+
+
+@contextlib.contextmanager
+def scratch_dir(prefix):
+    """A temporary directory, removed with all it holds when the block ends."""
+    path = tempfile.mkdtemp(prefix=prefix)
+    try:
+        yield path
+    finally:
+        shutil.rmtree(path, ignore_errors=True)
 
 
 def receive_json(ws, timeout_s=10):

@@ -1,6 +1,6 @@
-"""Issue 6 §6: every route refuses a missing token with 401 (except /health), a supervisor's
-writes get 403, and bad input gets the documented error while the server stays up and no data
-changes. The routes come from proto/openapi.yaml, so a new route is covered by itself."""
+"""Every route refuses a missing token with 401 (except /health), a supervisor's writes get
+403, and bad input gets the documented error while the server stays up and no data changes.
+The routes come from proto/openapi.yaml, so a new route is covered by itself."""
 import json
 import os
 import re
@@ -38,12 +38,11 @@ def snapshot(srv, token):
 
 def main(reach):
     # Failed authentications are limited per address (tested at the end with a server of its own).
-    srv = Server(reach, extra_args=["--auth-failures-per-minute", "10000"]).start()
-    try:
+    with Server(reach, extra_args=["--auth-failures-per-minute", "10000"]) as srv:
         admin = srv.admin
-        sup = srv.call("POST", "/api/v1/tokens", admin, {"role": "supervisor", "label": "remote"}, expect=201).json()["token"]
-        op = srv.call("POST", "/api/v1/tokens", admin, {"role": "operator", "label": "op"}, expect=201).json()["token"]
-        subj = srv.call("POST", "/api/v1/subjects", op, {"code": "S01"}, expect=201).json()
+        sup = srv.token(admin, "supervisor", "remote")
+        op = srv.token(admin, "operator", "op")
+        subj = srv.create_subject(op, "S01")
         ids = {"subject_id": subj["id"], "session_id": 1, "trial_id": 1, "model_id": 1, "recording_id": 1,
                "calibration_id": 1, "token_id": 1}
 
@@ -147,22 +146,14 @@ def main(reach):
         log = srv.log()
         for t in (admin, sup, op):
             check(t.split(".")[-1] not in log, "a token's secret is in the server log")
-    except Exception:
-        print(srv.log())
-        raise
-    finally:
-        srv.cleanup()
 
     # Failed authentications are rate limited per address; a valid token still passes.
-    lim = Server(reach, extra_args=["--auth-failures-per-minute", "5"]).start()
-    try:
+    with Server(reach, extra_args=["--auth-failures-per-minute", "5"]) as lim:
         codes = [lim.call("GET", "/api/v1/subjects", token="rt.9.wrong").status_code for _ in range(8)]
         check(codes[:5] == [401] * 5 and codes[5:] == [429] * 3, "bad tokens: %s" % codes)
         check(lim.call("GET", "/api/v1/subjects", token=lim.admin).status_code == 200, "a valid token was rate limited")
         print("rate limit: 5 failures answered 401, then 429; the valid token passes")
         check(lim.stop() == 0, "exit code")
-    finally:
-        lim.cleanup()
 
 
 if __name__ == "__main__":

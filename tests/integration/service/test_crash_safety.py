@@ -1,42 +1,18 @@
-"""Issue 6 §6 crash safety and §1 shutdown. (a) SIGKILL in the middle of a fast session: after a
-restart the database is consistent (PRAGMA integrity_check, foreign keys), the interrupted
-trial is `aborted` with its steps kept, the session `aborted`. (b) SIGTERM during a realtime
-session: exit 0, the running trial `aborted`, the session `aborted`, nothing lost."""
-import os
+"""Crash safety and shutdown. (a) SIGKILL in the middle of a fast session: after a restart the
+database is consistent (PRAGMA integrity_check, foreign keys), the interrupted trial is
+`aborted` with its steps kept, the session `aborted`. (b) SIGTERM during a realtime session:
+exit 0, the running trial `aborted`, the session `aborted`, nothing lost."""
 import signal
-import sqlite3
-import tempfile
-import shutil
 import time
 
-from reach_service import Server, check, run, wait_for
-
-
-def calibrated_subject(srv, token):
-    subject = srv.call("POST", "/api/v1/subjects", token, {"code": "VS02"}, expect=201).json()
-    cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % subject["id"], token,
-                   {"source": {"kind": "virtual", "subject_seed": 2}, "pace": "fast"}, expect=202).json()
-    done = wait_for(lambda: (lambda c: c if c["status"] != "running" else None)(
-        srv.call("GET", "/api/v1/calibrations/%d" % cal["id"], token, expect=200).json()), 120, "calibration")
-    check(done["status"] == "done", "calibration %s" % done)
-    return subject
-
-
-def db_check(path):
-    con = sqlite3.connect(path)
-    try:
-        check(con.execute("PRAGMA integrity_check").fetchone()[0] == "ok", "integrity_check failed")
-        check(con.execute("PRAGMA foreign_key_check").fetchall() == [], "foreign keys broken")
-    finally:
-        con.close()
+from reach_service import Server, check, check_db, run, wait_for
 
 
 def main(reach):
-    var = tempfile.mkdtemp(prefix="reach-crash-")
-    try:
-        srv = Server(reach, var_dir=var).start()
+    # One var directory across the restarts: the same database and admin token.
+    with Server(reach) as srv:
         op = srv.admin
-        subject = calibrated_subject(srv, op)
+        subject, _ = srv.calibrated_subject(op, "VS02", 2, expect=200)
         s = srv.call("POST", "/api/v1/sessions", op, {"subject_id": subject["id"], "method": "proposed", "task": "multi",
                                                       "source": {"kind": "virtual"}, "pace": "fast", "seed": 3,
                                                       "autostart": True}, expect=201).json()
@@ -48,14 +24,10 @@ def main(reach):
             t = srv.call("GET", "/api/v1/trials/%d" % items[0]["id"], op).json()
             return t if len(t["steps"]) >= 10 else None
         before = wait_for(running_trial_with_steps, 60, "a running trial with 10 stored steps", poll_s=0.02)
-        srv.proc.send_signal(signal.SIGKILL)
-        srv.proc.wait()
-        srv.proc.stdout.close()
-        srv.log_file.close()
-        srv.proc = None
-        db_check(srv.db)
+        srv.kill()
+        check_db(srv.db)
 
-        srv = Server(reach, var_dir=var).start()
+        srv.start()
         t = srv.call("GET", "/api/v1/trials/%d" % before["id"], op, expect=200).json()
         check(t["status"] == "aborted", "interrupted trial is %s, expected aborted" % t["status"])
         check(len(t["steps"]) >= len(before["steps"]), "steps lost: %d before the kill, %d after" % (len(before["steps"]), len(t["steps"])))
@@ -77,8 +49,8 @@ def main(reach):
         took = time.time() - t0
         check(rc == 0, "SIGTERM exit code %s" % rc)
         check(took < 10, "shutdown took %.1f s" % took)
-        db_check(srv.db)
-        srv = Server(reach, var_dir=var).start()
+        check_db(srv.db)
+        srv.start()
         trials = srv.call("GET", "/api/v1/trials", op, params={"session_id": s2["id"]}, expect=200).json()["items"]
         check(trials and trials[-1]["status"] == "aborted", "trial after SIGTERM: %s" % [t["status"] for t in trials])
         check(trials[-1]["metrics"] is not None, "the aborted trial has no metrics")
@@ -88,9 +60,6 @@ def main(reach):
         check(any(e["kind"] == "server.stopped" for e in events), "no server.stopped event")
         print("SIGTERM: exit 0 in %.2f s, running trial aborted with metrics, session aborted" % took)
         check(srv.stop() == 0, "exit code")
-        srv.cleanup()
-    finally:
-        shutil.rmtree(var, ignore_errors=True)
 
 
 if __name__ == "__main__":

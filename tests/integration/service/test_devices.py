@@ -5,16 +5,10 @@ steps from it; a device that cannot be opened is 422 naming it and eegdev's reas
 starts; when the file ends the samples stop and the session stops the arm and says so."""
 import json
 import os
-import shutil
 import subprocess
-import tempfile
 import time
 
-from reach_service import Server, check, receive_json, run, wait_for
-
-
-def ended(srv, tok, path, key="state", running=("created", "running", "paused")):
-    return wait_for(lambda: (lambda x: x if x[key] not in running else None)(srv.call("GET", path, tok).json()), 120, path)
+from reach_service import Server, check, receive_json, run, scratch_dir, wait_for
 
 
 def session_count(srv, tok):
@@ -22,20 +16,17 @@ def session_count(srv, tok):
 
 
 def main(reach):
-    work = tempfile.mkdtemp(prefix="reach-devices-")
-    try:
+    with scratch_dir("reach-devices-") as work:
         with Server(reach) as srv:
             tok = srv.admin
-            sup = srv.call("POST", "/api/v1/tokens", tok, {"role": "supervisor", "label": "s"}, expect=201).json()["token"]
+            sup = srv.token(tok, "supervisor", "s")
             d = srv.call("GET", "/api/v1/devices", tok, expect=200, schema="schemas/devices.json").json()
             names = {p["name"]: p["allowed"] for p in d["plugins"]}
             check(d["available"] and "datafile" in names and not any(names.values()) and d["allowed_devices"] == [],
                   "devices without allowed_devices: %s" % d)
             srv.call("GET", "/api/v1/devices", sup, expect=403)
-            sid = srv.call("POST", "/api/v1/subjects", tok, {"code": "DEV0"}, expect=201).json()["id"]
-            cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
-                           {"source": {"kind": "virtual", "subject_seed": 1}, "pace": "fast"}, expect=202).json()
-            ended(srv, tok, "/api/v1/calibrations/%d" % cal["id"], key="status", running=("running",))
+            sid = srv.create_subject(tok, "DEV0")["id"]
+            srv.wait_calibration(tok, srv.start_calibration(tok, sid, 1)["id"])
             n0 = session_count(srv, tok)
             e = srv.call("POST", "/api/v1/sessions", tok, {"subject_id": sid, "method": "dv", "task": "single",
                                                           "source": {"kind": "device", "device": "datafile|path|/x.gdf"},
@@ -49,10 +40,8 @@ def main(reach):
             tok = srv.admin
             d = srv.call("GET", "/api/v1/devices", tok, expect=200, schema="schemas/devices.json").json()
             check({p["name"]: p["allowed"] for p in d["plugins"]}.get("datafile") is True, "datafile not allowed: %s" % d)
-            sid = srv.call("POST", "/api/v1/subjects", tok, {"code": "DEV1"}, expect=201).json()["id"]
-            cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
-                           {"source": {"kind": "virtual", "subject_seed": 1}, "pace": "fast"}, expect=202).json()
-            c = ended(srv, tok, "/api/v1/calibrations/%d" % cal["id"], key="status", running=("running",))
+            sid = srv.create_subject(tok, "DEV1")["id"]
+            c = srv.wait_calibration(tok, srv.start_calibration(tok, sid, 1)["id"])
             gdf = os.path.join(work, "calibration-export.gdf")  # a '-' in the name: eegdev's parser refuses it
             with open(gdf, "wb") as f:
                 f.write(srv.call("GET", "/api/v1/recordings/%d/data" % c["recording_id"], tok, params={"format": "gdf"},
@@ -96,7 +85,7 @@ def main(reach):
             # 6 s of the calibration's recording, cut in its own layout and written as GDF by
             # `reach export`.
             seconds = 6.0
-            kept = os.path.join(srv.var, "recordings", "calibration-%d" % cal["id"])
+            kept = os.path.join(srv.var, "recordings", "calibration-%d" % c["id"])
             with open(kept + ".json") as f:
                 meta = json.load(f)
             n = int(seconds * 512)
@@ -132,8 +121,6 @@ def main(reach):
                 seconds, state, took, sorted(set(alerts)), got["error"]))
             check(got["error"]["message"].find("ended") >= 0, "the stored error: %s" % got["error"])
             check(srv.stop() == 0, "exit code")
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -1,34 +1,36 @@
-"""Issue 6 §6: the whole product through REST + WebSocket and nothing else. A subject is
-calibrated on a virtual subject (pace fast), then a single-target session of 8 targets and a
-multi-target session run with each of the three methods (the same targets for each method), a
-WebSocket client watches one of them, and the trials are read back with their metrics."""
-import json
+"""The whole product through REST + WebSocket and nothing else. A subject is calibrated on a
+virtual subject (pace fast), then a single-target session of 8 targets and a multi-target
+session run with each of the three methods (the same targets for each method), a WebSocket
+client watches one of them, and the trials are read back with their metrics; the study's
+analysis read from the database gives the same reaching times."""
 import os
 import statistics
-import subprocess
 import time
 
-from reach_service import Server, check, receive_json, run, validate, wait_for
+import yaml
+
+from reach_service import SOURCE_DIR, Server, check, experiment_from_db, receive_json, run
+
+
+def documented_csv_header():
+    """The header row that openapi.yaml documents for GET /trials.csv (its first backquoted line
+    after "Header row, exactly")."""
+    doc = yaml.safe_load(open(os.path.join(SOURCE_DIR, "proto", "openapi.yaml"), encoding="utf-8"))
+    text = doc["paths"]["/trials.csv"]["get"]["description"]
+    after = text.split("Header row, exactly", 1)[1]
+    return after.split("`", 2)[1]
 
 METHODS = ("proposed", "dav", "dv")
 
 
 def main(reach):
-    srv = Server(reach).start()
-    try:
+    with Server(reach) as srv:
         admin = srv.admin
-        op = srv.call("POST", "/api/v1/tokens", admin, {"role": "operator", "label": "e2e"}, expect=201,
-                      schema="schemas/token-created.json").json()["token"]
-        subject = srv.call("POST", "/api/v1/subjects", op, {"code": "VS01", "notes": "virtual subject 1"}, expect=201,
-                           schema="schemas/subject.json").json()
+        op = srv.token(admin, "operator", "e2e", schema="schemas/token-created.json")
+        subject = srv.create_subject(op, "VS01", schema="schemas/subject.json", notes="virtual subject 1")
 
         # Calibration on a virtual subject, as fast as the CPU allows.
-        cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % subject["id"], op,
-                       {"source": {"kind": "virtual", "subject_seed": 1}, "pace": "fast"}, expect=202).json()
-        done = wait_for(lambda: (lambda c: c if c["status"] != "running" else None)(
-            srv.call("GET", "/api/v1/calibrations/%d" % cal["id"], op, expect=200,
-                     schema="schemas/calibration.json").json()), 120, "the calibration")
-        check(done["status"] == "done", "calibration failed: %s" % done.get("error"))
+        done = srv.calibrate(op, subject["id"], 1, expect=200, schema="schemas/calibration.json")
         report = done["report"]
         print("calibration: CCA %.3f, brightness %.3f, K %d, sigma %.3f, v_cons %.2f px/s" % (
             report["cca_accuracy"], report["brightness_accuracy"], report["n_components"], report["sigma"],
@@ -87,8 +89,7 @@ def main(reach):
             check(seen.get(t, 0) > 0, "no %s message on the WebSocket" % t)
 
         for s in sessions.values():
-            final = wait_for(lambda: (lambda x: x if x["state"] not in ("created", "running", "paused") else None)(
-                srv.call("GET", "/api/v1/sessions/%d" % s["id"], op, expect=200).json()), 300, "session %d" % s["id"])
+            final = srv.wait_session_end(op, s["id"], timeout_s=300, expect=200)
             check(final["state"] == "finished", "session %d ended %s (%s)" % (s["id"], final["state"], final["error"]))
 
         # Read the trials back, check their metrics.
@@ -135,7 +136,7 @@ def main(reach):
                 # Most targets hit within 40 s (failed tries are repeated and counted).
                 check(len(hits) >= 5, "%s single: only %d of 8 targets hit" % (method, len(hits)))
                 if method == "proposed":
-                    # Issue 6: the proposed method's last 4 speeds below v_cons in most trials
+                    # The proposed method's last 4 speeds are below v_cons in most trials
                     # (the paper: 87.5 %). Virtual subject 1 is the cohort's second weakest at
                     # brightness (61 %); over the cohort it is 61 % (README, "The paper's study").
                     check(all(t["metrics"]["deceleration_success"] is not None for t in hits if t["metrics"]["n_steps"] >= 4),
@@ -151,7 +152,9 @@ def main(reach):
         csv = srv.call("GET", "/api/v1/trials.csv", op, params={"subject_id": subject["id"]}, expect=200)
         check(csv.headers["Content-Type"].startswith("text/csv"), "CSV content type")
         lines = csv.text.strip().split("\n")
-        check(lines[0].startswith("trial_id,") and len(lines) > 100, "CSV has %d lines" % len(lines))
+        check(len(lines) > 100, "CSV has %d lines" % len(lines))
+        documented = documented_csv_header()
+        check(lines[0].rstrip("\r") == documented, "CSV header %r\nopenapi.yaml documents %r" % (lines[0], documented))
 
         metrics = srv.call("GET", "/metrics", admin, expect=200).text
         for name in ("reach_decode_step_seconds_bucket", "reach_sessions_live", "reach_ws_clients",
@@ -167,24 +170,15 @@ def main(reach):
         check(held() == [0.0], "sessions still in memory after they finished: %s" % held())
         check(srv.stop() == 0, "reach serve did not exit 0 on SIGTERM")
 
-        # The study's analysis of these sessions, read from the database (issue 8 §4).
-        out = subprocess.run([reach, "experiment", "--from-db", srv.db, "--out", srv.db + "-report"],
-                             capture_output=True, text=True, timeout=120)
-        check(out.returncode == 0, "reach experiment --from-db failed: %s" % out.stderr)
-        from_db = json.loads(out.stdout)
+        # The study's analysis of these sessions, read from the database.
+        from_db, md = experiment_from_db(reach, srv.db)
         for method in METHODS:
             hits = [t["metrics"]["reaching_time_s"] for t in per_method_single[method] if t["status"] == "hit"]
             got = from_db["methods"][method]["single_reaching_time_s"]
             check(abs(got - statistics.mean(hits)) < 1e-9, "%s: analysis %.6f s vs the trials' mean %.6f s" % (
                 method, got, statistics.mean(hits)))
-        md = open(os.path.join(srv.db + "-report", "report.md")).read()
         # The subject's model is found through its sessions: its v_cons is in the calibration table.
         check(("%.2f" % v_cons) in md, "report.md lacks the subject's v_cons %.2f" % v_cons)
-    except Exception:
-        print(srv.log())
-        raise
-    finally:
-        srv.cleanup()
 
 
 if __name__ == "__main__":

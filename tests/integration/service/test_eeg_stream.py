@@ -1,4 +1,4 @@
-"""Issue 4/6: live EEG over the WebSocket /ws/eeg (proto/eeg-stream.md). A bridge sends the
+"""Live EEG over the WebSocket /ws/eeg (proto/eeg-stream.md). A bridge sends the
 hello and binary frames of a synthetic 8 Hz SSVEP in real time; a realtime session whose
 source is the stream decodes "right" and moves the cursor right; bad frames get the documented
 stream.* errors with the connection kept; a second bridge is refused; when the bridge falls
@@ -12,7 +12,7 @@ import time
 
 import websocket
 
-from reach_service import Server, check, receive_json, run, wait_for
+from reach_service import Server, check, receive_json, run
 
 CHANNELS = ["Pz", "PO3", "POz", "PO4", "PO7", "O1", "Oz", "O2", "PO8"]
 FS = 512
@@ -35,21 +35,16 @@ def ssvep(n0, n, freq_hz, rng):
 
 
 def main(reach):
-    srv = Server(reach).start()
-    try:
+    with Server(reach) as srv:
         tok = srv.admin
-        subject = srv.call("POST", "/api/v1/subjects", tok, {"code": "LIVE1"}, expect=201).json()
+        subject, _ = srv.calibrated_subject(tok, "LIVE1", 1, timeout_s=60)
         body = {"subject_id": subject["id"], "method": "proposed", "task": "single", "source": {"kind": "stream"},
                 "pace": "realtime", "targets": [[1000, 310]]}
-        cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % subject["id"], tok,
-                       {"source": {"kind": "virtual", "subject_seed": 1}, "pace": "fast"}, expect=202).json()
-        wait_for(lambda: srv.call("GET", "/api/v1/calibrations/%d" % cal["id"], tok).json()["status"] == "done", 60, "calibration")
         r = srv.call("POST", "/api/v1/sessions", tok, body, expect=409)
         check(r.json()["error"]["code"] == "stream.busy", "a stream session without a bridge: %s" % r.text)
         r = srv.call("POST", "/api/v1/sessions", tok, dict(body, pace="fast"), expect=422)
 
-        url = "ws://127.0.0.1:%d/ws/eeg" % srv.port
-        bridge = websocket.create_connection(url, timeout=5, subprotocols=["reach.v1", "bearer." + tok])
+        bridge = srv.ws("/ws/eeg", tok, timeout_s=5)
         bridge.send(struct.pack("<I", 7), opcode=websocket.ABNF.OPCODE_BINARY)
         e = json.loads(bridge.recv())
         check(e["type"] == "error" and e["code"] == "stream.no_hello", "frame before hello: %s" % e)
@@ -60,7 +55,7 @@ def main(reach):
         e = json.loads(bridge.recv())
         check(e["code"] == "stream.bad_magic", "bad magic: %s" % e)
         # A second bridge is refused.
-        other = websocket.create_connection(url, timeout=5, subprotocols=["reach.v1", "bearer." + tok])
+        other = srv.ws("/ws/eeg", tok, timeout_s=5)
         e = json.loads(other.recv())
         check(e["code"] == "stream.busy", "second bridge: %s" % e)
         other.close()
@@ -109,7 +104,7 @@ def main(reach):
             m = receive_json(watch, 5)
             got_alert = m["type"] == "alert" and m["kind"] == "eeg.bad_input"
         check(got_alert, "no eeg.bad_input alert after a frame with the wrong channel count")
-        wait_for(lambda: srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] == "paused", 3, "paused")
+        srv.wait_session_state(tok, s["id"], "paused", 3, "paused")
         e = json.loads(bridge.recv())
         check(e["code"] == "stream.channel_count", "wrong channel count answered %s" % e)
         srv.call("POST", "/api/v1/sessions/%d/resume" % s["id"], tok, expect=200)
@@ -121,16 +116,11 @@ def main(reach):
             if m["type"] == "alert" and m["kind"] == "eeg.stalled":
                 stalled = m
         check(stalled is not None, "no eeg.stalled alert after the bridge fell silent")
+        print("stream: silence reported as eeg.stalled; bad frames and a second bridge refused")
         srv.call("POST", "/api/v1/sessions/%d/stop" % s["id"], tok, expect=200)
         watch.close()
         bridge.close()
-        print("stream: silence reported as eeg.stalled; bad frames and a second bridge refused")
         check(srv.stop() == 0, "exit code")
-    except Exception:
-        print(srv.log())
-        raise
-    finally:
-        srv.cleanup()
 
 
 if __name__ == "__main__":

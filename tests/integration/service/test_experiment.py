@@ -1,17 +1,12 @@
-"""Issue 8 §2: POST /api/v1/experiments runs the paper's study on a virtual cohort in the
-server; its progress comes over /ws/experiments/{id}, its sessions and trials are stored like
-any others (GET /trials, /results/summary), and its summary has the `reach experiment --json`
-shape. Here one subject (about 10 s)."""
-import json
-import os
-import subprocess
-
-from reach_service import Server, check, receive_json, run, validate, wait_for
+"""POST /api/v1/experiments runs the paper's study on a virtual cohort in the server; its
+progress comes over /ws/experiments/{id}, its sessions and trials are stored like any others
+(GET /trials, /results/summary), its summary has the `reach experiment --json` shape, and the
+same analysis read from the database gives the same numbers. Here one subject (about 10 s)."""
+from reach_service import Server, check, experiment_from_db, receive_json, run
 
 
 def main(reach):
-    srv = Server(reach).start()
-    try:
+    with Server(reach) as srv:
         tok = srv.admin
         r = srv.call("POST", "/api/v1/experiments", tok, {"subjects": 1, "seed": 3}, expect=202,
                      schema="schemas/experiment-accepted.json")
@@ -44,26 +39,17 @@ def main(reach):
         res = srv.call("GET", "/api/v1/results/summary", tok, params={"subject_id": subject_id}, expect=200,
                        schema="schemas/results-summary.json").json()
         check(res["methods"]["proposed"]["single"]["n_trials"] >= 8, "summary %s" % res["methods"]["proposed"])
-        # The same analysis from the database (issue 8 §4: it reads the database, not the
-        # simulator), while the server still owns the file: the same numbers as the experiment's.
-        out = subprocess.run([reach, "experiment", "--from-db", srv.db, "--out", srv.db + "-report"],
-                             capture_output=True, text=True, timeout=120)
-        check(out.returncode == 0, "reach experiment --from-db failed: %s" % out.stderr)
-        from_db = json.loads(out.stdout)
+        # The same analysis from the database (it reads the database, not the simulator),
+        # while the server still owns the file: the same numbers as the experiment's.
+        from_db, report = experiment_from_db(reach, srv.db)
         check(from_db["methods"] == summary["methods"], "from the database %s\nvs the experiment's %s" % (
             from_db["methods"], summary["methods"]))
         check(from_db["anova"] == summary["anova"], "ANOVA differs: %s vs %s" % (from_db["anova"], summary["anova"]))
-        report = open(os.path.join(srv.db + "-report", "report.md")).read()
         check("Trials read from the database" in report and "## Where the virtual cohort agrees" in report, "report.md")
         srv.call("GET", "/api/v1/experiments/%d" % e["id"], tok, expect=200)  # the server is unaffected
         print("experiment: 1 subject, %d trials stored, proposed single reaching %.2f s, wall %.1f s" % (
             len(trials), summary["methods"]["proposed"]["single_reaching_time_s"], summary["wall_s"]))
         check(srv.stop() == 0, "exit code")
-    except Exception:
-        print(srv.log())
-        raise
-    finally:
-        srv.cleanup()
 
 
 if __name__ == "__main__":

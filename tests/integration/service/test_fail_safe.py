@@ -1,7 +1,7 @@
-"""Issue 9 §1: a realtime session never runs on unattended. (a) Its stimulus page reported
-frames and then stops: after stimulus_timeout_s the session pauses with display.lost and the
-arm stops. (b) The last operator's WebSocket goes away: after operator_absent_s it pauses with
-operator.absent. A supervisor watching sees both."""
+"""A realtime session never runs on unattended. (a) Its stimulus page reported frames and then
+stops: after stimulus_timeout_s the session pauses with display.lost and the arm stops. (b) The
+last operator's WebSocket goes away: after operator_absent_s it pauses with operator.absent. A
+supervisor watching sees both."""
 import json
 import time
 
@@ -30,14 +30,10 @@ def logged_pause_reasons(srv, session_id):
 
 
 def main(reach):
-    srv = Server(reach, extra_args=["--stimulus-timeout-s", "1.5", "--operator-absent-s", "1.5"]).start()
-    try:
+    with Server(reach, extra_args=["--stimulus-timeout-s", "1.5", "--operator-absent-s", "1.5"]) as srv:
         tok = srv.admin
-        sup = srv.call("POST", "/api/v1/tokens", tok, {"role": "supervisor", "label": "watch"}, expect=201).json()["token"]
-        subject = srv.call("POST", "/api/v1/subjects", tok, {"code": "FS1"}, expect=201).json()
-        cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % subject["id"], tok,
-                       {"source": {"kind": "virtual", "subject_seed": 2}, "pace": "fast"}, expect=202).json()
-        wait_for(lambda: srv.call("GET", "/api/v1/calibrations/%d" % cal["id"], tok).json()["status"] == "done", 60, "calibration")
+        sup = srv.token(tok, "supervisor", "watch")
+        subject, _ = srv.calibrated_subject(tok, "FS1", 2, timeout_s=60)
         body = {"subject_id": subject["id"], "method": "dav", "task": "single", "source": {"kind": "virtual"}, "pace": "realtime"}
 
         # (a) The stimulus page falls silent.
@@ -49,11 +45,11 @@ def main(reach):
             page.send(json.dumps({"type": "frames", "refresh_hz": 60, "frames": 60, "dropped": 0,
                                   "intervals_ms": {"mean": 16.7, "sd": 0.1, "p99": 17.0, "max": 17.2}}))
             time.sleep(0.5)
-        check(srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] == "running", "not running while frames come")
+        check(srv.session(tok, s["id"])["state"] == "running", "not running while frames come")
         took, reason = wait_alert(watch, "display.lost", 6)
         check(took is not None, "no display.lost alert after the frames stopped")
         check(reason is not None and "stimulus page" in reason, "the pause's reason is %r, not the display's loss" % reason)
-        wait_for(lambda: srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] == "paused", 2, "paused after display.lost")
+        srv.wait_session_state(tok, s["id"], "paused", 2, "paused after display.lost")
         srv.call("POST", "/api/v1/sessions/%d/stop" % s["id"], tok, expect=200)
         page.close()
         watch.close()
@@ -64,12 +60,12 @@ def main(reach):
         watch = srv.ws(s["ws"], sup)
         op.send(json.dumps({"type": "control", "action": "start"}))
         time.sleep(2.5)
-        check(srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] == "running", "paused with the operator there")
+        check(srv.session(tok, s["id"])["state"] == "running", "paused with the operator there")
         op.close()
         took2, reason2 = wait_alert(watch, "operator.absent", 6)
         check(took2 is not None, "no operator.absent alert after the operator left")
         check(reason2 is not None and "no operator" in reason2, "the pause's reason is %r, not the operator's absence" % reason2)
-        wait_for(lambda: srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] == "paused", 2, "paused without operator")
+        srv.wait_session_state(tok, s["id"], "paused", 2, "paused without operator")
         watch.close()
         # The log says why each session paused, and the store kept both alerts as events.
         for sid, want in ((s["id"] - 1, "stimulus page"), (s["id"], "no operator")):
@@ -81,11 +77,6 @@ def main(reach):
                      5, "the %s event of session %d in the store" % (kind, sid))
         print("fail safe: display.lost %.1f s and operator.absent %.1f s after the cause (limits 1.5 s), both paused" % (took, took2))
         check(srv.stop() == 0, "exit code")
-    except Exception:
-        print(srv.log())
-        raise
-    finally:
-        srv.cleanup()
 
 
 if __name__ == "__main__":

@@ -1,22 +1,19 @@
-"""Issue 9 §1: SIGKILL at random points of fast sessions, 20 times in a row. Every time the
-database opens cleanly (PRAGMA integrity_check, foreign keys), no trial that was stored is
-lost, no trial is left running after the restart (interrupted ones are aborted, their steps
-kept and numbered 0..n-1), and the server comes back up."""
+"""SIGKILL at random points of fast sessions, 20 times in a row. Every time the database opens
+cleanly (PRAGMA integrity_check, foreign keys), no trial that was stored is lost, no trial is
+left running after the restart (interrupted ones are aborted, their steps kept and numbered
+0..n-1), and the server comes back up."""
 import random
-import shutil
-import signal
 import sqlite3
-import tempfile
 import time
 
-from reach_service import Server, check, run, wait_for
+from reach_service import Server, check, check_db, run
 
 
 def db_state(path):
+    """After SQLite's own checks: each trial's status by id, and each trial's step numbers."""
+    check_db(path)
     con = sqlite3.connect(path)
     try:
-        check(con.execute("PRAGMA integrity_check").fetchone()[0] == "ok", "integrity_check failed")
-        check(con.execute("PRAGMA foreign_key_check").fetchall() == [], "foreign keys broken")
         trials = {r[0]: r[1] for r in con.execute("SELECT id, status FROM trials")}
         ks = {}
         for tid, k in con.execute("SELECT trial_id, k FROM steps ORDER BY trial_id, k"):
@@ -26,24 +23,12 @@ def db_state(path):
         con.close()
 
 
-def kill(srv):
-    srv.proc.send_signal(signal.SIGKILL)
-    srv.proc.wait()
-    srv.proc.stdout.close()
-    srv.log_file.close()
-    srv.proc = None
-
-
 def main(reach):
     rng = random.Random(20261213)
-    var = tempfile.mkdtemp(prefix="reach-kill-")
-    try:
-        srv = Server(reach, var_dir=var).start()
+    # One var directory across the restarts: the same database and admin token.
+    with Server(reach) as srv:
         tok = srv.admin
-        subject = srv.call("POST", "/api/v1/subjects", tok, {"code": "K1"}, expect=201).json()
-        cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % subject["id"], tok,
-                       {"source": {"kind": "virtual", "subject_seed": 5}, "pace": "fast"}, expect=202).json()
-        wait_for(lambda: srv.call("GET", "/api/v1/calibrations/%d" % cal["id"], tok).json()["status"] == "done", 60, "calibration")
+        subject, _ = srv.calibrated_subject(tok, "K1", 5, timeout_s=60)
         seen = {}
         aborted_with_steps = 0
         for i in range(20):
@@ -52,9 +37,9 @@ def main(reach):
                                                           "source": {"kind": "virtual"}, "pace": "fast", "seed": i,
                                                           "autostart": True}, expect=201)
             time.sleep(rng.uniform(0.1, 1.5))
-            kill(srv)
+            srv.kill()
             trials, ks = db_state(srv.db)
-            srv = Server(reach, var_dir=var).start()
+            srv.start()
             after, ks = db_state(srv.db)
             lost = set(trials) - set(after)
             check(not lost, "round %d: trials %s lost at the restart" % (i, sorted(lost)))
@@ -73,8 +58,6 @@ def main(reach):
         print("kill loop: 20 SIGKILLs, %d trials stored, none lost, %d interrupted trials aborted with their steps" % (
             len(seen), aborted_with_steps))
         check(srv.stop() == 0, "exit code")
-    finally:
-        shutil.rmtree(var, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -9,18 +9,11 @@ configuration spelling and shutdown:
 (e) a realtime session running when SIGTERM arrives is stored aborted with error server.shutdown."""
 import json
 import os
-import shutil
 import struct
 import subprocess
-import tempfile
 import time
 
-from reach_service import Server, check, run, wait_for
-
-
-def finished(srv, tok, path, key="state", running=("created", "running")):
-    return wait_for(lambda: (lambda x: x if x[key] not in running else None)(srv.call("GET", path, tok).json()),
-                    120, path)
+from reach_service import Server, check, run, scratch_dir
 
 
 def relabel_gdf(data, n_events, mapping):
@@ -50,7 +43,7 @@ def relabel_gdf(data, n_events, mapping):
 
 
 def model_import(srv, reach, tok, work):
-    sid = srv.call("POST", "/api/v1/subjects", tok, {"code": "OFF1"}, expect=201).json()["id"]
+    sid = srv.create_subject(tok, "OFF1")["id"]
     model_file = os.path.join(work, "s3-model.json")
     subprocess.run([reach, "calibrate", "--source", "virtual", "--subject-seed", "3", "--quiet", "--model-out", model_file],
                    check=True, stdout=subprocess.DEVNULL)
@@ -66,7 +59,7 @@ def model_import(srv, reach, tok, work):
                                                   "source": {"kind": "virtual", "subject_seed": 3}, "pace": "fast",
                                                   "autostart": True}, expect=201).json()
     check(s["model_id"] == summary["id"], "the session took model %s, not the imported one" % s["model_id"])
-    fin = finished(srv, tok, "/api/v1/sessions/%d" % s["id"])
+    fin = srv.wait_session_end(tok, s["id"], running=("created", "running"))
     check(fin["state"] == "finished" and fin["counts"]["steps"] > 0, "session on the imported model: %s" % fin)
 
     # Models the server cannot use, and a bad query: nothing imported.
@@ -92,13 +85,10 @@ def model_import(srv, reach, tok, work):
 
 
 def lab_recording(srv, tok):
-    sid = srv.call("POST", "/api/v1/subjects", tok, {"code": "LAB1"}, expect=201).json()["id"]
-    cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
-                   {"source": {"kind": "virtual", "subject_seed": 5}, "pace": "fast"}, expect=202).json()
-    own = finished(srv, tok, "/api/v1/calibrations/%d" % cal["id"], key="status", running=("running",))
-    check(own["status"] == "done", "calibration %s" % own)
+    subject, own = srv.calibrated_subject(tok, "LAB1", 5)
+    sid = subject["id"]
     rec_id = own["recording_id"]
-    rec_json = json.load(open(os.path.join(srv.var, "recordings", "calibration-%d.json" % cal["id"])))
+    rec_json = json.load(open(os.path.join(srv.var, "recordings", "calibration-%d.json" % own["id"])))
     n_events = len(rec_json["events"])
     exported = srv.call("GET", "/api/v1/recordings/%d/data" % rec_id, tok, params={"format": "gdf"}, expect=200)
     check(exported.headers["Content-Type"] == "application/octet-stream" and exported.content[:6] == b"GDF 2.",
@@ -127,7 +117,7 @@ def lab_recording(srv, tok):
     check(e["field"] == "events.flicker", "no flicker map: %s" % e)
     body = {"source": source, "events": {"cue": 32779, "flicker": flicker, "flicker_s": 7}, "pace": "fast"}
     lab_cal = srv.call("POST", path, tok, body, expect=202).json()
-    done = finished(srv, tok, "/api/v1/calibrations/%d" % lab_cal["id"], key="status", running=("running",))
+    done = srv.wait_calibration(tok, lab_cal["id"])
     check(done["status"] == "done", "lab calibration %s" % done)
     check(done["request"]["events"] == body["events"], "the stored request lost its events: %s" % done["request"])
     for key in ("cca_accuracy", "brightness_accuracy", "d_m", "sigma", "v_cons_px_s"):
@@ -143,7 +133,7 @@ def limits_and_config(reach, work):
         f.write("# the flag's spelling, as --help shows it\nlog-format = text\nmax-body-kib = 2\nmax_upload_mib = 1\n")
     with Server(reach, extra_args=["--config", conf], log_format=None) as srv:
         tok = srv.admin
-        sid = srv.call("POST", "/api/v1/subjects", tok, {"code": "LIM1"}, expect=201).json()["id"]
+        sid = srv.create_subject(tok, "LIM1")["id"]
         # 3 000 bytes of garbage GDF: under the 1 MiB upload limit, so the reader answers (422).
         r = srv.call("POST", "/api/v1/subjects/%d/recordings" % sid, tok, raw=b"\x00" * 3000,
                      headers={"Content-Type": "application/octet-stream"}, params={"format": "gdf"})
@@ -158,24 +148,20 @@ def limits_and_config(reach, work):
     print("limits: 3000-byte upload 422 (not 413), 1 MiB + 1 upload 413, 3000-byte JSON 413; config file log-format accepted")
 
 
-def shutdown_error(reach, work):
-    var = os.path.join(work, "shutdown")
-    os.makedirs(var)
-    with Server(reach, var_dir=var) as srv:
+def shutdown_error(reach):
+    with Server(reach) as srv:
         tok = srv.admin
-        sid = srv.call("POST", "/api/v1/subjects", tok, {"code": "SD1"}, expect=201).json()["id"]
-        cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
-                       {"source": {"kind": "virtual", "subject_seed": 2}, "pace": "fast"}, expect=202).json()
-        finished(srv, tok, "/api/v1/calibrations/%d" % cal["id"], key="status", running=("running",))
+        sid = srv.create_subject(tok, "SD1")["id"]
+        srv.wait_calibration(tok, srv.start_calibration(tok, sid, 2)["id"])
         body = {"subject_id": sid, "method": "dv", "task": "single", "source": {"kind": "virtual"}, "pace": "realtime"}
         running = srv.call("POST", "/api/v1/sessions", tok, dict(body, autostart=True), expect=201).json()
         waiting = srv.call("POST", "/api/v1/sessions", tok, body, expect=201).json()
-        wait_for(lambda: srv.call("GET", "/api/v1/sessions/%d" % running["id"], tok).json()["state"] == "running", 10, "running")
+        srv.wait_session_state(tok, running["id"], "running", 10, "running")
         time.sleep(1.0)
         check(srv.stop() == 0, "SIGTERM exit code")
         logged = [l for l in srv.log_lines() if l.get("event") == "session.state" and l.get("session_id") == running["id"]]
         check(logged and "stopped while the session ran" in logged[-1].get("reason", ""), "logged %s" % logged[-1:])
-    with Server(reach, var_dir=var) as srv:
+        srv.start()  # the same database
         for s in (running, waiting):
             got = srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok, expect=200, schema="schemas/session.json").json()
             check(got["state"] == "aborted" and got["error"] and got["error"]["code"] == "server.shutdown",
@@ -185,16 +171,13 @@ def shutdown_error(reach, work):
 
 
 def main(reach):
-    work = tempfile.mkdtemp(prefix="reach-offline-")
-    try:
+    with scratch_dir("reach-offline-") as work:
         with Server(reach) as srv:
             model_import(srv, reach, srv.admin, work)
             lab_recording(srv, srv.admin)
             check(srv.stop() == 0, "exit code")
         limits_and_config(reach, work)
-        shutdown_error(reach, work)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
+        shutdown_error(reach)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,6 @@
     the cap on disk use: a new calibration or session refuses to start rather than run unrecorded."""
 import json
 import os
-import shutil
 import signal
 import subprocess
 import tempfile
@@ -18,10 +17,6 @@ from reach_service import Server, check, run, wait_for
 
 CODES = {"running": 0x3000, "ended": 0x3003, "trial": 0x3010, "hit": 0x3011, "decision": 0x3020, "gaze": 0x1000,
          "cue": 0x2000, "flicker": 0x2100, "rest": 0x2200}
-
-
-def ended(srv, tok, path, key="state", running=("created", "running", "paused")):
-    return wait_for(lambda: (lambda x: x if x[key] not in running else None)(srv.call("GET", path, tok).json()), 120, path)
 
 
 def recording_json(srv, name):
@@ -43,12 +38,10 @@ def mne_read(data, what, fmt="gdf"):
 
 
 def fast_calibration_and_session(srv, tok):
-    sid = srv.call("POST", "/api/v1/subjects", tok, {"code": "KEEP1"}, expect=201).json()["id"]
-    cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
-                   {"source": {"kind": "virtual", "subject_seed": 2}, "pace": "fast"}, expect=202).json()
-    c = ended(srv, tok, "/api/v1/calibrations/%d" % cal["id"], key="status", running=("running",))
+    sid = srv.create_subject(tok, "KEEP1")["id"]
+    c = srv.wait_calibration(tok, srv.start_calibration(tok, sid, 2)["id"])
     check(c["status"] == "done" and c["recording_id"], "calibration %s" % c)
-    crec = recording_json(srv, "calibration-%d" % cal["id"])
+    crec = recording_json(srv, "calibration-%d" % c["id"])
     ccodes = [e["code"] for e in crec["events"]]
     for k in ("cue", "flicker"):
         check(sum(CODES[k] <= x < CODES[k] + 8 for x in ccodes) == 32, "calibration: %d %s markers" % (
@@ -61,7 +54,7 @@ def fast_calibration_and_session(srv, tok):
                                                   "source": {"kind": "virtual"}, "pace": "fast", "autostart": True},
                  expect=201, schema="schemas/session.json").json()
     check(s["recording_id"] is not None, "the session has no recording: %s" % s)
-    fin = ended(srv, tok, "/api/v1/sessions/%d" % s["id"])
+    fin = srv.wait_session_end(tok, s["id"])
     check(fin["state"] == "finished" and fin["recording_id"] == s["recording_id"], "session %s" % fin)
     rec = srv.call("GET", "/api/v1/recordings/%d" % s["recording_id"], tok, expect=200, schema="schemas/recording.json").json()
     check(rec["origin"] == "session" and rec["n_channels"] == 9 and rec["srate_hz"] == 512 and rec["n_samples"] > 512,
@@ -99,44 +92,38 @@ def fast_calibration_and_session(srv, tok):
 
 
 def killed_session(reach):
-    var = tempfile.mkdtemp(prefix="reach-kill-rec-")
-    try:
-        with Server(reach, var_dir=var) as srv:
-            tok = srv.admin
-            sid = srv.call("POST", "/api/v1/subjects", tok, {"code": "KILL1"}, expect=201).json()["id"]
-            cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
-                           {"source": {"kind": "virtual", "subject_seed": 1}, "pace": "fast"}, expect=202).json()
-            ended(srv, tok, "/api/v1/calibrations/%d" % cal["id"], key="status", running=("running",))
-            s = srv.call("POST", "/api/v1/sessions", tok, {"subject_id": sid, "method": "dv", "task": "single",
-                                                          "source": {"kind": "virtual"}, "pace": "realtime", "autostart": True},
-                         expect=201).json()
-            wait_for(lambda: srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["counts"]["steps"] >= 6, 30, "6 steps")
-            time.sleep(0.5)
-            check(srv.stop(signal.SIGKILL) == -signal.SIGKILL, "SIGKILL")
-            before = recording_json(srv, "session-%d" % s["id"])
-            check(before["status"] == "recording", "the killed session's recording says %s" % before["status"])
-            f32 = os.path.getsize(os.path.join(var, "recordings", "session-%d.f32" % s["id"]))
-        with Server(reach, var_dir=var) as srv:
-            rec = srv.call("GET", "/api/v1/recordings/%d" % s["recording_id"], tok, expect=200).json()
-            check(rec["meta"]["status"] == "complete" and rec["meta"].get("recovered") is True, "after restart %s" % rec["meta"])
-            secs = rec["n_samples"] / 512.0
-            check(rec["n_samples"] * 9 * 4 <= f32 and secs >= 3.0, "recovered %d samples (%.1f s) of a %d-byte file" % (
-                rec["n_samples"], secs, f32))
-            meta = recording_json(srv, "session-%d" % s["id"])
-            decisions = sum(0x3020 <= e["code"] < 0x3024 for e in meta["events"])
-            check(decisions >= 5, "recovered %d decision markers" % decisions)
-            data = srv.call("GET", "/api/v1/recordings/%d/data" % s["recording_id"], tok, params={"format": "gdf"},
-                            expect=200).content
-            sfreq, names, n, descriptions = mne_read(data, "recovered session")
-            check(n == rec["n_samples"] and len(descriptions) >= decisions, "MNE: %d samples, %d markers" % (n, len(descriptions)))
-            print("SIGKILL after %d steps: %.1f s and %d decisions recovered, readable by MNE" % (decisions, secs, decisions))
-            check(srv.stop() == 0, "exit code")
-    finally:
-        shutil.rmtree(var, ignore_errors=True)
+    with Server(reach) as srv:
+        tok = srv.admin
+        sid = srv.create_subject(tok, "KILL1")["id"]
+        srv.wait_calibration(tok, srv.start_calibration(tok, sid, 1)["id"])
+        s = srv.call("POST", "/api/v1/sessions", tok, {"subject_id": sid, "method": "dv", "task": "single",
+                                                      "source": {"kind": "virtual"}, "pace": "realtime", "autostart": True},
+                     expect=201).json()
+        wait_for(lambda: srv.session(tok, s["id"])["counts"]["steps"] >= 6, 30, "6 steps")
+        time.sleep(0.5)
+        check(srv.kill() == -signal.SIGKILL, "SIGKILL")
+        before = recording_json(srv, "session-%d" % s["id"])
+        check(before["status"] == "recording", "the killed session's recording says %s" % before["status"])
+        f32 = os.path.getsize(os.path.join(srv.var, "recordings", "session-%d.f32" % s["id"]))
+        srv.start()  # the same database and recordings
+        rec = srv.call("GET", "/api/v1/recordings/%d" % s["recording_id"], tok, expect=200).json()
+        check(rec["meta"]["status"] == "complete" and rec["meta"].get("recovered") is True, "after restart %s" % rec["meta"])
+        secs = rec["n_samples"] / 512.0
+        check(rec["n_samples"] * 9 * 4 <= f32 and secs >= 3.0, "recovered %d samples (%.1f s) of a %d-byte file" % (
+            rec["n_samples"], secs, f32))
+        meta = recording_json(srv, "session-%d" % s["id"])
+        decisions = sum(0x3020 <= e["code"] < 0x3024 for e in meta["events"])
+        check(decisions >= 5, "recovered %d decision markers" % decisions)
+        data = srv.call("GET", "/api/v1/recordings/%d/data" % s["recording_id"], tok, params={"format": "gdf"},
+                        expect=200).content
+        sfreq, names, n, descriptions = mne_read(data, "recovered session")
+        check(n == rec["n_samples"] and len(descriptions) >= decisions, "MNE: %d samples, %d markers" % (n, len(descriptions)))
+        print("SIGKILL after %d steps: %.1f s and %d decisions recovered, readable by MNE" % (decisions, secs, decisions))
+        check(srv.stop() == 0, "exit code")
 
 
 def retention(srv, tok, sid, rec_id):
-    op = srv.call("POST", "/api/v1/tokens", tok, {"role": "operator", "label": "ret"}, expect=201).json()["token"]
+    op = srv.token(tok, "operator", "ret")
     srv.call("DELETE", "/api/v1/recordings/%d" % rec_id, op, expect=403)
     # A running session's own recording cannot go.
     rt = srv.call("POST", "/api/v1/sessions", tok, {"subject_id": sid, "method": "dv", "task": "single",
@@ -159,15 +146,12 @@ def retention(srv, tok, sid, rec_id):
 def disk_cap(reach):
     with Server(reach, extra_args=["--max-recordings-gib", "0.004"]) as srv:  # about 4 MiB: one calibration
         tok = srv.admin
-        sid = srv.call("POST", "/api/v1/subjects", tok, {"code": "CAP1"}, expect=201).json()["id"]
-        cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
-                       {"source": {"kind": "virtual", "subject_seed": 1}, "pace": "fast"}, expect=202).json()
-        ended(srv, tok, "/api/v1/calibrations/%d" % cal["id"], key="status", running=("running",))
+        sid = srv.create_subject(tok, "CAP1")["id"]
+        srv.wait_calibration(tok, srv.start_calibration(tok, sid, 1)["id"])
         e = srv.call("POST", "/api/v1/sessions", tok, {"subject_id": sid, "method": "dv", "task": "single",
                                                       "source": {"kind": "virtual"}, "pace": "fast"}, expect=507).json()["error"]
         check(e["code"] == "recordings.full" and "max_recordings_gib" in e["message"], "cap: %s" % e)
-        srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
-                 {"source": {"kind": "virtual", "subject_seed": 1}, "pace": "fast"}, expect=507)
+        srv.start_calibration(tok, sid, 1, expect=507)
         check(srv.stop() == 0, "exit code")
     print("cap: at max_recordings_gib sessions and calibrations refuse to start (507 recordings.full)")
 

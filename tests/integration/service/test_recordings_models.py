@@ -1,12 +1,12 @@
-"""Issue 6 §3: recordings (a real GDF from the shared data set uploaded and read back, bad
-uploads refused), calibration from a stored recording (a second model version), model
-activation, a session replaying a recording, and pause/resume over REST."""
+"""Recordings (a real GDF from the shared data set uploaded and read back, bad uploads
+refused), calibration from a stored recording (a second model version), model activation, a
+session replaying a recording, and pause/resume over REST."""
 import hashlib
 import os
 import sys
 import time
 
-from reach_service import Server, check, run, wait_for
+from reach_service import Server, check, run
 
 GDF = "ssvep-exo-kalunga2016/original/sub-01_2012-07-06_19-02-16.gdf"
 
@@ -23,11 +23,9 @@ def data_file():
 
 def main(reach):
     gdf = data_file()
-    srv = Server(reach, extra_args=["--max-upload-mib", "8"]).start()
-    try:
+    with Server(reach, extra_args=["--max-upload-mib", "8"]) as srv:
         tok = srv.admin
-        subject = srv.call("POST", "/api/v1/subjects", tok, {"code": "REC1"}, expect=201).json()
-        sid = subject["id"]
+        sid = srv.create_subject(tok, "REC1")["id"]
         raw = open(gdf, "rb").read()
         up = srv.call("POST", "/api/v1/subjects/%d/recordings" % sid, tok, raw=raw,
                       headers={"Content-Type": "application/octet-stream"}, params={"format": "gdf", "name": "sub-01.gdf"},
@@ -63,14 +61,10 @@ def main(reach):
         check(r["code"] == "data.markers" and r["field"] == "events.flicker.4", "exo GDF mapped to 8 stimuli: %s" % r)
 
         # Calibrate on a virtual subject, then again from the recording it kept: model v2.
-        cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
-                       {"source": {"kind": "virtual", "subject_seed": 4}, "pace": "fast"}, expect=202).json()
-        c1 = wait_for(lambda: (lambda c: c if c["status"] != "running" else None)(
-            srv.call("GET", "/api/v1/calibrations/%d" % cal["id"], tok).json()), 60, "calibration 1")
+        c1 = srv.wait_calibration(tok, srv.start_calibration(tok, sid, 4)["id"], 60)
         cal2 = srv.call("POST", "/api/v1/subjects/%d/calibrations" % sid, tok,
                         {"source": {"kind": "recording", "recording_id": c1["recording_id"]}, "window_s": 1.0}, expect=202).json()
-        c2 = wait_for(lambda: (lambda c: c if c["status"] != "running" else None)(
-            srv.call("GET", "/api/v1/calibrations/%d" % cal2["id"], tok).json()), 60, "calibration 2")
+        c2 = srv.wait_calibration(tok, cal2["id"], 60)
         check(c2["status"] == "done" and c2["recording_id"] == c1["recording_id"], "recalibration %s" % c2)
         check(abs(c2["report"]["cca_accuracy"] - c1["report"]["cca_accuracy"]) < 1e-12,
               "the same recording trained to another accuracy: %s vs %s" % (c1["report"]["cca_accuracy"], c2["report"]["cca_accuracy"]))
@@ -86,8 +80,7 @@ def main(reach):
                                                       "source": {"kind": "recording", "recording_id": c1["recording_id"]},
                                                       "pace": "fast", "autostart": True}, expect=201).json()
         check(s["model_id"] == models[0]["id"], "the session did not take the active model")
-        fin = wait_for(lambda: (lambda x: x if x["state"] not in ("created", "running") else None)(
-            srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()), 120, "replay session")
+        fin = srv.wait_session_end(tok, s["id"], running=("created", "running"), what="replay session")
         check(fin["state"] == "finished" and fin["counts"]["steps"] > 0, "replay session %s" % fin)
 
         # Replaying the exo GDF (8 channels at 256 Hz) with a model of the virtual subject's 9
@@ -108,7 +101,7 @@ def main(reach):
         check(p["state"] == "paused", "pause gave %s" % p["state"])
         t_paused = p["counts"]["t_s"]
         time.sleep(1.0)
-        check(abs(srv.call("GET", "/api/v1/sessions/%d" % rt["id"], tok).json()["counts"]["t_s"] - t_paused) < 0.05,
+        check(abs(srv.session(tok, rt["id"])["counts"]["t_s"] - t_paused) < 0.05,
               "session time ran on while paused")
         r = srv.call("POST", "/api/v1/sessions/%d/resume" % rt["id"], tok, expect=200).json()
         check(r["state"] == "running", "resume gave %s" % r["state"])
@@ -117,11 +110,6 @@ def main(reach):
         srv.call("POST", "/api/v1/sessions/%d/resume" % rt["id"], tok, expect=409)
         print("recordings, recalibration, model activation, replay session, pause/resume: checked")
         check(srv.stop() == 0, "exit code")
-    except Exception:
-        print(srv.log())
-        raise
-    finally:
-        srv.cleanup()
 
 
 if __name__ == "__main__":

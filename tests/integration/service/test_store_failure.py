@@ -1,21 +1,17 @@
-"""Issue 9 §1: the database becomes unwritable under a running realtime session (another
-process holds its write lock past the busy timeout). The session pauses with a db.unwritable
-alert and its arm comes to rest; when the lock goes, the queued steps are written (none lost)
-and the operator resumes the session."""
+"""The database becomes unwritable under a running realtime session (another process holds its
+write lock past the busy timeout). The session pauses with a db.unwritable alert and its arm
+comes to rest; when the lock goes, the queued steps are written (none lost) and the operator
+resumes the session."""
 import sqlite3
 import time
 
-from reach_service import Server, check, receive_json, run, wait_for
+from reach_service import Server, check, receive_json, run
 
 
 def main(reach):
-    srv = Server(reach).start()
-    try:
+    with Server(reach) as srv:
         tok = srv.admin
-        subject = srv.call("POST", "/api/v1/subjects", tok, {"code": "DBF"}, expect=201).json()
-        cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % subject["id"], tok,
-                       {"source": {"kind": "virtual", "subject_seed": 2}, "pace": "fast"}, expect=202).json()
-        wait_for(lambda: srv.call("GET", "/api/v1/calibrations/%d" % cal["id"], tok).json()["status"] == "done", 60, "calibration")
+        subject, _ = srv.calibrated_subject(tok, "DBF", 2, timeout_s=60)
         s = srv.call("POST", "/api/v1/sessions", tok, {"subject_id": subject["id"], "method": "proposed", "task": "single",
                                                       "source": {"kind": "virtual"}, "pace": "realtime", "autostart": True},
                      expect=201).json()
@@ -42,7 +38,7 @@ def main(reach):
         check(min(speeds_after[-10:]) < 0.5, "the arm did not come to rest: %s mm/s" % speeds_after[-10:])
         lock.execute("ROLLBACK")
         lock.close()
-        wait_for(lambda: srv.call("GET", "/api/v1/sessions/%d" % s["id"], tok).json()["state"] == "paused", 10, "paused")
+        srv.wait_session_state(tok, s["id"], "paused", 10, "paused")
         srv.call("POST", "/api/v1/sessions/%d/resume" % s["id"], tok, expect=200)
         time.sleep(2.0)
         srv.call("POST", "/api/v1/sessions/%d/stop" % s["id"], tok, expect=200)
@@ -54,11 +50,6 @@ def main(reach):
         print("store failure: alert %.1f s after the lock (busy timeout 2 s), arm at rest (%.2f mm/s), "
               "no step lost over %d trials, resumed" % (alert[1], min(speeds_after[-10:]), len(trials)))
         check(srv.stop() == 0, "exit code")
-    except Exception:
-        print(srv.log())
-        raise
-    finally:
-        srv.cleanup()
 
 
 if __name__ == "__main__":

@@ -4,24 +4,18 @@ resident memory (VmHWM) stays under 128 MiB through both. The bodies are streame
 so the test's own memory does not matter."""
 import json
 import os
-import shutil
 import subprocess
-import tempfile
 
 import requests
 
-from reach_service import Server, check, run
+from reach_service import Server, check, run, scratch_dir
 
 MIB = 1024 * 1024
 SIZE = 300 * 1000 * 1000
 
 
-def peak_rss_mib(pid):
-    with open("/proc/%d/status" % pid) as f:
-        for line in f:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024.0
-    raise AssertionError("no VmHWM for %d" % pid)
+def peak_rss_mib(srv):
+    return srv.memory_kib("VmHWM") / 1024.0
 
 
 def upload(srv, sid, path, fmt="gdf"):
@@ -52,32 +46,29 @@ def valid_gdf(reach, work):
 
 
 def main(reach):
-    work = tempfile.mkdtemp(prefix="reach-upload-mem-")
-    try:
+    with scratch_dir("reach-upload-mem-") as work:
         garbage = os.path.join(work, "garbage.gdf")
         with open(garbage, "wb") as f:
             for _ in range(SIZE // MIB):
                 f.write(os.urandom(MIB))
         gdf, n = valid_gdf(reach, work)
         with Server(reach) as srv:
-            sid = srv.call("POST", "/api/v1/subjects", srv.admin, {"code": "BIG1"}, expect=201).json()["id"]
-            before = peak_rss_mib(srv.proc.pid)
+            sid = srv.create_subject(srv.admin, "BIG1")["id"]
+            before = peak_rss_mib(srv)
             r = upload(srv, sid, garbage)
             check(r.status_code == 422 and r.json()["error"]["code"].startswith("data."), "garbage: %d %s" % (r.status_code, r.text[:300]))
-            after_garbage = peak_rss_mib(srv.proc.pid)
+            after_garbage = peak_rss_mib(srv)
             r = upload(srv, sid, gdf)
             check(r.status_code == 201, "valid GDF: %d %s" % (r.status_code, r.text[:300]))
             rec = r.json()
             check(rec["n_samples"] == n and rec["n_channels"] == 9 and rec["bytes"] == os.path.getsize(gdf), "stored %s" % rec)
-            peak = peak_rss_mib(srv.proc.pid)
+            peak = peak_rss_mib(srv)
             print("server peak RSS: %.1f MiB before, %.1f after %d MB of random bytes (%s), %.1f after a %d MB GDF" % (
                 before, after_garbage, SIZE // 1000000, r.status_code, peak, os.path.getsize(gdf) // 1000000))
             check(peak < 128, "the server's peak RSS reached %.1f MiB (limit 128)" % peak)
             left = os.listdir(os.path.join(srv.var, "uploads"))
             check(left == [], "partial uploads left: %s" % left)
             check(srv.stop() == 0, "exit code")
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -1,13 +1,13 @@
-"""Issue 6 §4: the live WebSocket. Auth at the upgrade (no token, bad token, unknown session,
-foreign Origin), the hello/session order, a supervisor who may only ping, the operator's
-control and pointer-as-gaze messages moving a realtime session, and bad client messages
-answered with documented errors while the connection stays open."""
+"""The live WebSocket. Auth at the upgrade (no token, bad token, unknown session, foreign
+Origin), the hello/session order, a supervisor who may only ping, the operator's control and
+pointer-as-gaze messages moving a realtime session, and bad client messages answered with
+documented errors while the connection stays open."""
 import json
 import time
 
 import websocket
 
-from reach_service import Server, check, receive_json, run, validate, wait_for
+from reach_service import Server, check, receive_json, run
 
 
 def upgrade_status(srv, path, token=None, origin=None, subprotocols=None):
@@ -22,13 +22,11 @@ def upgrade_status(srv, path, token=None, origin=None, subprotocols=None):
 
 
 def main(reach):
-    srv = Server(reach).start()
-    try:
+    with Server(reach) as srv:
         admin = srv.admin
-        sup = srv.call("POST", "/api/v1/tokens", admin, {"role": "supervisor", "label": "remote"}, expect=201).json()["token"]
-        subject = srv.call("POST", "/api/v1/subjects", admin, {"code": "WS1"}, expect=201).json()
-        cal = srv.call("POST", "/api/v1/subjects/%d/calibrations" % subject["id"], admin,
-                       {"source": {"kind": "virtual", "subject_seed": 3}, "pace": "fast"}, expect=202).json()
+        sup = srv.token(admin, "supervisor", "remote")
+        subject = srv.create_subject(admin, "WS1")
+        cal = srv.start_calibration(admin, subject["id"], 3)
         # The calibration channel: hello, then its progress until done.
         ws = srv.ws(cal["ws"], admin)
         hello = receive_json(ws)
@@ -70,7 +68,7 @@ def main(reach):
             check(e["type"] == "error" and e["code"] == "auth.forbidden", "supervisor %s → %s" % (msg["type"], e))
         watcher.send(json.dumps({"type": "ping"}))
         check(receive_json(watcher)["type"] == "pong", "supervisor ping")
-        check(srv.call("GET", "/api/v1/sessions/%d" % s["id"], admin).json()["state"] == "created", "the supervisor changed the session")
+        check(srv.session(admin, s["id"])["state"] == "created", "the supervisor changed the session")
 
         # Bad client messages: documented errors, the connection stays open.
         for raw, code in (("not json", "request.malformed_json"), ('{"no": "type"}', "request.missing_field"),
@@ -109,16 +107,11 @@ def main(reach):
                 break
         check({"state", "arm", "step"} <= types, "supervisor saw only %s" % types)
         op.send(json.dumps({"type": "control", "action": "stop"}))
-        wait_for(lambda: srv.call("GET", "/api/v1/sessions/%d" % s["id"], admin).json()["state"] == "stopped", 10, "stop")
+        srv.wait_session_state(admin, s["id"], "stopped", 10, "stop")
         op.close()
         watcher.close()
         print("websocket: upgrade auth, supervisor read-only, errors, control and pointer-as-gaze checked")
         check(srv.stop() == 0, "exit code")
-    except Exception:
-        print(srv.log())
-        raise
-    finally:
-        srv.cleanup()
 
 
 if __name__ == "__main__":
