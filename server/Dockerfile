@@ -8,7 +8,7 @@ RUN make build BUILD=/build
 
 FROM debian:12-slim
 RUN apt-get update && apt-get install -y --no-install-recommends \
-      libmatio11 libbiosig3 libsqlite3-0 libbullet3.24 liburdfdom-model3.0 libssl3 ca-certificates \
+      libmatio11 libbiosig3 libsqlite3-0 libpq5 libbullet3.24 liburdfdom-model3.0 libssl3 ca-certificates \
       libopencv-core406 libopencv-imgproc406 \
     && rm -rf /var/lib/apt/lists/*
 COPY --from=build /build/bin/reach /usr/local/bin/reach

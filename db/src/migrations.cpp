@@ -28,7 +28,7 @@ std::vector<Migration> parse_migrations(const std::vector<std::pair<std::string,
   return out;
 }
 
-std::vector<Migration> embedded_migrations() { return parse_migrations(embedded_migration_files()); }
+std::vector<Migration> embedded_migrations(Dialect d) { return parse_migrations(embedded_migration_files(d)); }
 
 std::vector<Migration> migrations_from_dir(const std::filesystem::path& dir) {
   std::vector<std::pair<std::string, std::string>> files;
@@ -42,6 +42,10 @@ std::vector<Migration> migrations_from_dir(const std::filesystem::path& dir) {
   }
   if (ec) throw DbError("migration_failed", "migrations directory " + dir.string() + ": " + ec.message());
   return parse_migrations(files);
+}
+
+std::vector<Migration> migrations_for(Dialect d, const StoreOptions& options) {
+  return options.migrations_dir.empty() ? embedded_migrations(d) : migrations_from_dir(options.migrations_dir);
 }
 
 }  // namespace reach::db::detail

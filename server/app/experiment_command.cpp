@@ -61,8 +61,9 @@ int analyse_store(const ExperimentArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto store = db::Store::open_read_only(a.from_db);
   study::ReportInputs in = report_inputs_from_store(*store);
-  if (in.trials.empty()) throw DataError("no_trials", a.from_db + " holds no ended trial to analyse");
-  in.provenance = "Trials read from the database " + a.from_db + " (`reach experiment --from-db`).";
+  const std::string where = db::redacted_target(a.from_db);  // a URL's password stays out of reports
+  if (in.trials.empty()) throw DataError("no_trials", where + " holds no ended trial to analyse");
+  in.provenance = "Trials read from the database " + where + " (`reach experiment --from-db`).";
   const study::Analysis analysis = study::analyse(in.trials);
   if (!a.out.empty()) study::write_report(a.out, in, analysis);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -190,8 +191,8 @@ Runner add_experiment_command(CLI::App& app) {
   cmd->add_option("--from-trials", args->from_trials,
                   "Analyse this trials.csv (any source, e.g. recorded sessions) instead of simulating; prints the JSON summary");
   cmd->add_option("--from-db", args->from_db,
-                  "Analyse the trials stored in this reach database (real sessions, stored experiments; opened "
-                  "read-only) instead of simulating; prints the JSON summary");
+                  "Analyse the trials stored in this reach database, an SQLite file or a postgresql:// URL (real "
+                  "sessions, stored experiments; opened read-only) instead of simulating; prints the JSON summary");
   cmd->add_option("--sweep", args->sweep,
                   "PARAM=V1,V2,...: run the study at each value of one cohort parameter (brightness_ratio, "
                   "ssvep_uv, ssvep_modulation) with the same seeds and targets; --out gets sweep.md and its figures");

@@ -1,7 +1,7 @@
-// StepWriter on real SQLite files: batching from several threads, flush, a database another
-// connection keeps locked (or switched read-only), bad records, and a bounded shutdown.
+// StepWriter on both engines (SQLite files, databases on a real PostgreSQL server): batching
+// from several threads, flush, a database another connection keeps locked (or switched
+// read-only), bad records, and a bounded shutdown.
 #include <gtest/gtest.h>
-#include <sqlite3.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -10,47 +10,17 @@
 #include <mutex>
 #include <thread>
 
+#include "pg_test_db.hpp"
 #include "reach/db/writer.hpp"
 
 namespace fs = std::filesystem;
 using namespace reach::db;
 using nlohmann::json;
 using namespace std::chrono_literals;
+using reach::testing::Backend;
+using reach::testing::TestDb;
 
 namespace {
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    char tmpl[] = "/tmp/reach_db_test_XXXXXX";
-    path = mkdtemp(tmpl);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
-
-// Another process's connection holding the write lock (BEGIN IMMEDIATE: in WAL mode the same
-// as EXCLUSIVE for writers). Works as root too, where chmod would not stop writes.
-class WriteLock {
-public:
-  explicit WriteLock(const fs::path& file) {
-    EXPECT_EQ(sqlite3_open(file.c_str(), &db_), SQLITE_OK);
-    EXPECT_EQ(sqlite3_exec(db_, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db_);
-  }
-  void release() {
-    if (db_) {
-      sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
-      sqlite3_close(db_);
-      db_ = nullptr;
-    }
-  }
-  ~WriteLock() { release(); }
-
-private:
-  sqlite3* db_ = nullptr;
-};
 
 template <class P> bool wait_until(P pred, std::chrono::milliseconds timeout) {
   const auto end = std::chrono::steady_clock::now() + timeout;
@@ -81,10 +51,10 @@ struct Errors {
   }
 };
 
-class WriterTest : public ::testing::Test {
+class WriterTest : public ::testing::TestWithParam<Backend> {
 protected:
-  TempDir dir;
-  fs::path file = dir.path / "reach.db";
+  TestDb db{GetParam()};
+  std::string file = db.target();
   std::unique_ptr<Store> store = open_store();
   std::int64_t subject = store->insert_subject("S01", "").id;
   std::int64_t session = store->insert_session(subject, std::nullopt, json::object()).id;
@@ -116,7 +86,7 @@ protected:
 
 }  // namespace
 
-TEST_F(WriterTest, StepWriter_TenThousandStepsFromTwoThreads_AllLandInBatches) {
+TEST_P(WriterTest, StepWriter_TenThousandStepsFromTwoThreads_AllLandInBatches) {
   const std::int64_t t1 = new_trial(), t2 = new_trial();
   store->take_write_latencies_s();
   Errors errors;
@@ -149,7 +119,7 @@ TEST_F(WriterTest, StepWriter_TenThousandStepsFromTwoThreads_AllLandInBatches) {
   EXPECT_EQ(store->integrity_check(), "ok");
 }
 
-TEST_F(WriterTest, StepWriter_Flush_WritesBeforeTheIntervalEnds) {
+TEST_P(WriterTest, StepWriter_Flush_WritesBeforeTheIntervalEnds) {
   const std::int64_t t = new_trial();
   StepWriter w(*store, {60.0, 256, 1000});  // the timer alone would wait a minute
   for (int k = 0; k < 5; ++k) w.enqueue(step(t, k));
@@ -162,14 +132,14 @@ TEST_F(WriterTest, StepWriter_Flush_WritesBeforeTheIntervalEnds) {
   w.flush();  // nothing queued: returns at once
 }
 
-TEST_F(WriterTest, StepWriter_FullBatch_IsWrittenWithoutWaitingForTheTimer) {
+TEST_P(WriterTest, StepWriter_FullBatch_IsWrittenWithoutWaitingForTheTimer) {
   const std::int64_t t = new_trial();
   StepWriter w(*store, {60.0, 10, 1000});
   for (int k = 0; k < 10; ++k) w.enqueue(step(t, k));
   EXPECT_TRUE(wait_until([&] { return store->steps(t).size() == 10; }, 3000ms));
 }
 
-TEST_F(WriterTest, StepWriter_QueueFull_DropsAndCounts) {
+TEST_P(WriterTest, StepWriter_QueueFull_DropsAndCounts) {
   const std::int64_t t = new_trial();
   StepWriter w(*store, {60.0, 256, 5});
   int accepted = 0;
@@ -180,11 +150,11 @@ TEST_F(WriterTest, StepWriter_QueueFull_DropsAndCounts) {
   EXPECT_EQ(store->steps(t).size(), 5u);
 }
 
-TEST_F(WriterTest, StepWriter_LockedDatabase_TurnsUnhealthyThenWritesEverythingWhenFreed) {
+TEST_P(WriterTest, StepWriter_LockedDatabase_TurnsUnhealthyThenWritesEverythingWhenFreed) {
   const std::int64_t t = new_trial();
   Errors errors;
   StepWriter w(*store, {0.02, 256, 100000}, errors.callback());
-  WriteLock lock(file);
+  const auto lock = db.write_lock();
   for (int k = 0; k < 20; ++k) w.enqueue(step(t, k));
   w.flush();  // returns on the failed attempt instead of hanging
   EXPECT_TRUE(wait_until([&] { return !w.healthy(); }, 3000ms));
@@ -196,7 +166,7 @@ TEST_F(WriterTest, StepWriter_LockedDatabase_TurnsUnhealthyThenWritesEverythingW
   EXPECT_EQ(w.pending(), 20);
   EXPECT_TRUE(store->steps(t).empty());  // reads go on meanwhile
 
-  lock.release();
+  lock->release();
   EXPECT_TRUE(wait_until([&] { return w.healthy(); }, 3000ms));
   w.flush();
   EXPECT_EQ(store->steps(t).size(), 20u);
@@ -205,7 +175,7 @@ TEST_F(WriterTest, StepWriter_LockedDatabase_TurnsUnhealthyThenWritesEverythingW
   EXPECT_EQ(errors.count(), 1u);
 }
 
-TEST_F(WriterTest, StepWriter_ReadOnlyDatabase_ReportsUnwritableAndRecovers) {
+TEST_P(WriterTest, StepWriter_ReadOnlyDatabase_ReportsUnwritableAndRecovers) {
   const std::int64_t t = new_trial();
   Errors errors;
   StepWriter w(*store, {0.02, 256, 100000}, errors.callback());
@@ -221,7 +191,7 @@ TEST_F(WriterTest, StepWriter_ReadOnlyDatabase_ReportsUnwritableAndRecovers) {
   EXPECT_EQ(store->events(session, {}).items.size(), 1u);
 }
 
-TEST_F(WriterTest, StepWriter_RecordThatCanNeverBeWritten_IsDroppedAndTheRestLands) {
+TEST_P(WriterTest, StepWriter_RecordThatCanNeverBeWritten_IsDroppedAndTheRestLands) {
   const std::int64_t t = new_trial();
   Errors errors;
   StepWriter w(*store, {60.0, 256, 1000}, errors.callback());
@@ -237,7 +207,7 @@ TEST_F(WriterTest, StepWriter_RecordThatCanNeverBeWritten_IsDroppedAndTheRestLan
   EXPECT_EQ(errors.at(0).first, "db.constraint");
 }
 
-TEST_F(WriterTest, StepWriter_Destructor_FlushesWhatIsQueued) {
+TEST_P(WriterTest, StepWriter_Destructor_FlushesWhatIsQueued) {
   const std::int64_t t = new_trial();
   {
     StepWriter w(*store, {60.0, 256, 1000});
@@ -246,10 +216,10 @@ TEST_F(WriterTest, StepWriter_Destructor_FlushesWhatIsQueued) {
   EXPECT_EQ(store->steps(t).size(), 100u);
 }
 
-TEST_F(WriterTest, StepWriter_DestructorOnLockedDatabase_GivesUpWithinBoundAndSays) {
+TEST_P(WriterTest, StepWriter_DestructorOnLockedDatabase_GivesUpWithinBoundAndSays) {
   const std::int64_t t = new_trial();
   Errors errors;
-  WriteLock lock(file);
+  const auto lock = db.write_lock();
   const auto t0 = std::chrono::steady_clock::now();
   {
     StepWriter w(*store, {60.0, 256, 1000}, errors.callback());
@@ -262,11 +232,13 @@ TEST_F(WriterTest, StepWriter_DestructorOnLockedDatabase_GivesUpWithinBoundAndSa
   const auto last = errors.at(errors.count() - 1);
   EXPECT_NE(last.second.find("gave up"), std::string::npos) << last.second;
   EXPECT_NE(last.second.find("3 records"), std::string::npos) << last.second;
-  lock.release();
+  lock->release();
   EXPECT_TRUE(store->steps(t).empty());
 }
 
-TEST_F(WriterTest, StepWriter_BadParams_AreInvalidArgument) {
+TEST_P(WriterTest, StepWriter_BadParams_AreInvalidArgument) {
   EXPECT_THROW(StepWriter(*store, {0.0, 256, 1000}), reach::InvalidArgument);
   EXPECT_THROW(StepWriter(*store, {0.1, 0, 1000}), reach::InvalidArgument);
 }
+
+INSTANTIATE_TEST_SUITE_P(, WriterTest, ::testing::ValuesIn(reach::testing::kBackends), reach::testing::BackendName());

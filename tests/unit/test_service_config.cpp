@@ -41,6 +41,20 @@ TEST(ServeConfig, Defaults_AreTheEmbeddedService) {
   EXPECT_EQ(c.var_dir(), "var");
 }
 
+TEST(ServeConfig, Db_PostgresqlUrl_FromFlagEnvOrFile_VarDefaultsToVar) {
+  const std::string url = "postgresql://reach:s3cret@/reach?host=/run/postgresql";
+  EXPECT_EQ(load_config({"--db", url}, {}).db, url);
+  EXPECT_EQ(load_config({}, {{"REACH_DB", url}}).db, url);
+  const auto dir = temp_dir("pgconf");
+  std::ofstream(dir / "reach.conf") << "db = \"" << url << "\"\n";
+  const ServeConfig c = load_config({"--config", (dir / "reach.conf").string()}, {});
+  EXPECT_EQ(c.db, url);
+  EXPECT_EQ(c.var_dir(), "var");  // a URL has no directory to put the files beside
+  EXPECT_EQ(load_config({"--db", url, "--var", "/srv/reach"}, {}).var_dir(), "/srv/reach");
+  EXPECT_EQ(load_config({"--db", "/data/lab/reach.db"}, {}).var_dir(), "/data/lab");
+  fs::remove_all(dir);
+}
+
 TEST(ServeConfig, Precedence_FlagOverEnvOverFileOverDefault) {
   const auto dir = temp_dir("conf");
   const auto file = dir / "reach.conf";

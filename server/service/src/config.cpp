@@ -91,8 +91,14 @@ void define_keys(CLI::App& app, ServeConfig& c, Use use = Use::parse) {
   k.add("bind", c.bind, "address to listen on (loopback by default; put TLS in front when binding elsewhere)")
       ->check(not_empty("an address such as 127.0.0.1 or 0.0.0.0"));
   k.add("port", c.port, "TCP port; 0 picks a free one and prints it")->check(integer(0, 65535));
-  k.add("db", c.db, "SQLite database file (created and migrated on first start)")->check(not_empty("a file path"));
-  k.add("var", c.var, "directory for the admin token, recordings and logs (default: the database's directory)");
+  k.add("db", c.db,
+        "the store: an SQLite database file (created and migrated on first start), or a PostgreSQL "
+        "database as postgresql://USER[:PASSWORD]@HOST[:PORT]/DB?... (libpq's URI; ?host=/socket/dir for a "
+        "Unix socket; the database must exist, it is migrated on first start)")
+      ->check(not_empty("a file path or a postgresql:// URL"));
+  k.add("var", c.var,
+        "directory for the admin token, recordings and logs (default: the database file's directory; var with "
+        "a PostgreSQL database)");
   k.add("web_root", c.web_root, "directory of the built web client (default: the build's web/dist when present)");
   k.add("io_threads", c.io_threads, "threads running the network I/O")->check(integer(1, 64));
   k.add("worker_threads", c.worker_threads, "threads running REST handlers (SQLite, files)")
@@ -256,6 +262,7 @@ std::string apply_flags(ServeConfig& c, const std::vector<std::string>& args, bo
 
 std::string ServeConfig::var_dir() const {
   if (!var.empty()) return var;
+  if (db.rfind("postgresql://", 0) == 0 || db.rfind("postgres://", 0) == 0) return "var";  // no directory of its own
   const auto parent = std::filesystem::path(db).parent_path();
   return parent.empty() ? std::string(".") : parent.string();
 }

@@ -158,7 +158,7 @@ void Service::start() {
   fs::create_directories(var);
   m.store = db::Store::open(m.config.db);
   const auto& rep = m.store->open_report();
-  m.log.info("db.opened", {{"path", m.config.db},
+  m.log.info("db.opened", {{"path", db::redacted_target(m.config.db)},
                            {"schema_version", rep.schema_version},
                            {"migrated_from", rep.schema_version_before},
                            {"trials_aborted", rep.trials_aborted},

@@ -1,12 +1,16 @@
 #pragma once
-// The product's store: one SQLite file (WAL, foreign keys on), numbered migrations from
-// db/migrations applied at open inside a transaction, prepared statements only.
-// Knows nothing of HTTP. Thread-safe: every public method may be called from any thread
-// (one connection behind a mutex; WAL keeps readers cheap). Steps and events from the
-// session loops go through StepWriter (writer.hpp), which batches them in transactions.
+// The product's store, on one of two engines chosen by the target given to open():
+//   * a file path: SQLite, the embedded default (WAL, foreign keys on);
+//   * a libpq URI, postgresql://USER[:PASSWORD]@HOST[:PORT]/DB?... or postgres://..., with
+//     ?host=/socket/dir for a Unix socket: PostgreSQL.
+// Numbered migrations (db/migrations/<sqlite|postgresql>, the same numbers in both) are applied
+// at open, each in its own transaction, under a lock; prepared statements only. Knows nothing
+// of HTTP. Thread-safe: every public method may be called from any thread (one connection
+// behind a mutex). Steps and events from the session loops go through StepWriter (writer.hpp),
+// which batches them in transactions.
 //
-// Ids are SQLite rowids (> 0). Times are ISO-8601 UTC strings ("2026-12-13T21:00:00.123Z").
-// JSON columns are stored as text and handed out as nlohmann::json.
+// Ids are assigned by the database (> 0). Times are ISO-8601 UTC strings
+// ("2026-12-13T21:00:00.123Z"). JSON columns are handed out as nlohmann::json.
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -21,15 +25,23 @@
 
 namespace reach::db {
 
-// Codes: db.open_failed, db.migration_failed (a migration's SQL failed or the file is newer
-// than this program), db.unwritable (disk full, read-only file), db.busy, db.constraint
-// (a foreign key or unique constraint: the message names it), db.sql (anything else).
+// Codes: db.open_failed (cannot open or create the file, or reach the server), db.migration_failed
+// (a migration's SQL failed or the database is newer than this program), db.unwritable (disk
+// full, read-only file or store, the PostgreSQL server's connection lost or out of resources),
+// db.busy (another connection held a lock past busy_timeout_ms), db.constraint (a foreign key,
+// unique or check constraint: the message names it the same way on both engines), db.not_found,
+// db.schema_mismatch (open_read_only), db.sql (anything else). PostgreSQL's SQLSTATEs map to them:
+// class 23 constraint; 40001, 40P01, 55P03 busy; 08, 53, 57P01..03, 25006 unwritable.
 class DbError : public Error {
 public:
   DbError(const std::string& reason, const std::string& message) : Error("db." + reason, message) {}
 };
 
 std::string utc_now();  // ISO-8601 with milliseconds, "Z"
+
+// The target as it may be logged: a PostgreSQL URI without its password (user:***@host, and
+// a password= parameter as ***); a file path unchanged.
+std::string redacted_target(const std::string& target);
 
 // A page of a list: items after the cursor, and the cursor of the next page (nullopt: last).
 template <class T>
@@ -130,7 +142,7 @@ struct Trial {
   std::string created_utc;
 };
 
-// One 0.5 s decision step of a trial (issue 6 §3): the units of the columns are in the names.
+// One 0.5 s decision step of a trial: the units of the columns are in the names.
 // A step as the store keeps it: the step and the trial it belongs to (trial_index and attempt
 // come from the trial when read).
 struct Step : core::Step {
@@ -155,7 +167,7 @@ struct Event {
   std::string created_utc;
 };
 
-// The paper's study run by the server (issue 8); its sessions carry config.experiment_id.
+// The paper's study run by the server; its sessions carry config.experiment_id.
 struct Experiment {
   std::int64_t id = 0;
   std::string status = "running";  // "running" | "done" | "failed"
@@ -182,27 +194,34 @@ struct OpenReport {
   int experiments_failed = 0;    // the same for experiments
 };
 
-// Added: knobs of open(). The defaults are what the service uses.
+// Knobs of open(). The defaults are what the service uses.
 struct StoreOptions {
-  int busy_timeout_ms = 2000;  // how long a write waits for another connection's lock
-  // Empty: the migrations compiled into the library. Else the *.sql files of this directory.
+  // How long a write waits for another connection's lock (SQLite's busy timeout, PostgreSQL's
+  // lock_timeout); also PostgreSQL's connect timeout, rounded up to whole seconds (at least 2).
+  int busy_timeout_ms = 2000;
+  // Empty: the migrations compiled into the library for the target's engine. Else the *.sql
+  // files of this directory (written for that engine).
   std::filesystem::path migrations_dir;
 };
 
 class Store {
 public:
-  // Opens (creating the file and its parent directory if needed), sets WAL, foreign keys and a
-  // busy timeout, applies the pending migrations from migrations_dir in one transaction each
-  // (the version table is schema_version), then recovers what a crash left running.
-  // migrations_dir defaults to the copy compiled into the library (the db/migrations files are
-  // embedded at build time, so the binary works from any directory).
-  static std::unique_ptr<Store> open(const std::filesystem::path& file);
-  static std::unique_ptr<Store> open(const std::filesystem::path& file, const StoreOptions& options);
+  // Opens `target`: a file path (SQLite: the file and its parent directory are created if
+  // needed; WAL, foreign keys, a busy timeout) or a postgresql:// / postgres:// URI (the
+  // database must exist; the server is reached through libpq). Then applies the pending
+  // migrations in one transaction each under a lock, so two processes opening one database at
+  // once apply each once (SQLite: BEGIN IMMEDIATE; PostgreSQL: an advisory lock), the version
+  // table being schema_version; then recovers what a crash left running. The migrations are
+  // compiled into the library (the binary works from any directory) unless
+  // options.migrations_dir names others. An unreachable server is db.open_failed naming the
+  // URI without its password.
+  static std::unique_ptr<Store> open(const std::filesystem::path& target);
+  static std::unique_ptr<Store> open(const std::filesystem::path& target, const StoreOptions& options);
   // Opens an existing database to read it only (reports, `reach experiment --from-db`): no
-  // migration and no crash recovery (a running server may own the file), every write refused
-  // (query_only). Throws DbError("open_failed") when the file does not exist and
-  // DbError("schema_mismatch") when its schema version is not newest_migration().
-  static std::unique_ptr<Store> open_read_only(const std::filesystem::path& file, const StoreOptions& options = {});
+  // migration and no crash recovery (a running server may own it), every write refused
+  // (db.unwritable). Throws DbError("open_failed") when the file or database does not exist
+  // and DbError("schema_mismatch") when its schema version is not the newest migration's.
+  static std::unique_ptr<Store> open_read_only(const std::filesystem::path& target, const StoreOptions& options = {});
   static int newest_migration();  // the schema version this program brings its files to
   ~Store();
   Store(const Store&) = delete;
@@ -210,9 +229,11 @@ public:
 
   const OpenReport& open_report() const;
   int schema_version() const;
-  std::string integrity_check();  // "ok" or SQLite's report
-  // Added: while on, every write fails with db.unwritable (PRAGMA query_only), e.g. while a
-  // backup copies the file; reads go on.
+  // "ok" or SQLite's report; on PostgreSQL, which checks every constraint as it writes, "ok"
+  // when the server answers.
+  std::string integrity_check();
+  // While on, every write fails with db.unwritable (SQLite's query_only, PostgreSQL's
+  // default_transaction_read_only), e.g. while a backup copies the file; reads go on.
   void set_read_only(bool on);
 
   // Subjects. insert throws DbError("constraint") when the code exists.
@@ -302,7 +323,7 @@ public:
 
 private:
   Store();
-  struct Impl;
+  struct Impl;  // db/src/store_impl.hpp
   std::unique_ptr<Impl> impl_;
 };
 

@@ -1,7 +1,8 @@
 #pragma once
 // One writer thread for the data the session loops produce as they run (steps, events):
-// enqueue() never blocks on SQLite; the thread drains the queue into batched transactions
-// every flush_interval_s or max_batch records, so a crash loses at most the last batch.
+// enqueue() never blocks on the database (either engine); the thread drains the queue into
+// batched transactions every flush_interval_s or max_batch records, so a crash loses at most
+// the last batch.
 #include <cstdint>
 #include <functional>
 #include <memory>

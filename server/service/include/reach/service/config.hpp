@@ -13,8 +13,8 @@ namespace reach::service {
 struct ServeConfig {
   std::string bind = "127.0.0.1";
   std::uint16_t port = 8080;              // 0: a free port, printed at start
-  std::string db = "var/reach.db";
-  std::string var;                        // empty: the database's directory
+  std::string db = "var/reach.db";        // an SQLite file, or a postgresql:// (postgres://) URL
+  std::string var;                        // empty: the database file's directory ("var" for a URL)
   std::string web_root;                   // empty: the web client of the build (if any)
   int io_threads = 1;
   int worker_threads = 2;
@@ -37,7 +37,7 @@ struct ServeConfig {
   std::vector<std::string> allowed_devices;  // eegdev plugins sessions may open (empty: none)
   double max_recordings_gib = 50.0;       // disk the kept recordings may use; reached: nothing new starts (0: no cap)
 
-  std::string var_dir() const;            // var, or the database's directory
+  std::string var_dir() const;            // var, or the database file's directory, or "var" for a URL
 };
 
 struct ConfigKey {

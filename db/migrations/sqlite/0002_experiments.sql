@@ -1,4 +1,4 @@
--- Experiments (issue 8): the paper's study run by the server on a virtual cohort. Its subjects,
+-- Experiments: the paper's study run by the server on a virtual cohort. Its subjects,
 -- sessions, trials and steps are ordinary rows (sessions carry config.experiment_id); this
 -- table keeps the request, the progress and the analysis summary.
 CREATE TABLE experiments (
