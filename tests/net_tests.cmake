@@ -4,7 +4,7 @@ find_package(Threads REQUIRED)
 # The blocking test client (Beast); the app's tests link it too.
 add_library(reach_net_test_client STATIC support/net_test_client.cpp)
 target_include_directories(reach_net_test_client PUBLIC support)
-target_link_libraries(reach_net_test_client PUBLIC Boost::system Threads::Threads)
+target_link_libraries(reach_net_test_client PUBLIC reach_net Boost::system Threads::Threads)
 
 reach_test(test_net_util
   SOURCES unit/test_net_util.cpp

@@ -9,7 +9,16 @@
 #include <utility>
 #include <vector>
 
+#include "reach/net/server.hpp"
+
 namespace reach::net::test {
+
+// A server configuration on loopback and a port the system picks.
+inline ServerConfig local_config() {
+  ServerConfig c;
+  c.port = 0;
+  return c;
+}
 
 using Headers = std::vector<std::pair<std::string, std::string>>;
 

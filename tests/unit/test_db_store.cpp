@@ -19,10 +19,7 @@
 namespace fs = std::filesystem;
 using namespace reach::db;
 using nlohmann::json;
-using reach::testing::Backend;
-using reach::testing::error_code_of;
-using reach::testing::StoreTest;
-using reach::testing::TestDb;
+using namespace reach::testing;
 
 namespace {
 

@@ -18,18 +18,13 @@
 
 namespace fs = std::filesystem;
 using namespace reach::net;
+using reach::net::test::local_config;
 using reach::net::test::http;
 using reach::net::test::HttpClient;
 using json = nlohmann::json;
 using namespace std::chrono_literals;
 
 namespace {
-
-ServerConfig local_config() {
-  ServerConfig c;
-  c.port = 0;
-  return c;
-}
 
 Response json_response(const json& j) {
   Response r;

@@ -13,6 +13,7 @@
 #include "reach/net/server.hpp"
 
 using namespace reach::net;
+using reach::net::test::local_config;
 using reach::net::test::WsClient;
 using reach::net::test::WsOptions;
 using json = nlohmann::json;
@@ -26,12 +27,6 @@ std::string frame(const char* tag, int i, const std::string& pad = "") {
   s += std::to_string(i);
   s += pad;
   return s;
-}
-
-ServerConfig local_config() {
-  ServerConfig c;
-  c.port = 0;
-  return c;
 }
 
 // Accepts /ws/session/{id}?role=...; refuses a missing role with 401; token= becomes the
@@ -233,20 +228,36 @@ TEST(NetWs, BinaryFrame_ClosesWith1003) {
   EXPECT_EQ(c.close_code(), 1003);
 }
 
+// A server whose send queue holds queue_size frames, and a viewer of session 1 whose receive
+// buffer is pinned at 32 KB, so that it falls behind as soon as it stops reading.
+struct SlowViewer {
+  explicit SlowViewer(int queue_size) : server(make_server(queue_size)), client(connect(*server)) {}
+  static std::unique_ptr<Server> make_server(int queue_size) {
+    auto cfg = local_config();
+    cfg.limits.ws_send_queue = queue_size;
+    auto s = std::make_unique<Server>(cfg);
+    s->websocket("/ws/session/{id}", session_route());
+    s->start();
+    return s;
+  }
+  static WsClient connect(Server& s) {
+    WsOptions o;
+    o.receive_buffer_bytes = 32 * 1024;
+    return WsClient::connect(s.port(), "/ws/session/1?role=viewer", o);
+  }
+  std::unique_ptr<Server> server;
+  WsClient client;
+};
+
 // A client that does not read while 10 000 droppable frames of 2 KB (20 MB, far more than the
 // socket buffers hold: the client's receive buffer is pinned at 32 KB, the server's send buffer
 // autotunes to at most a few MB) are published: the queue stays bounded, frames are dropped
 // and counted, and when the client reads, the reliable frames published last arrive in order.
 // Exact accounting (delivered + dropped = published) makes the test independent of timing.
 TEST(NetWs, SlowClient_DropsOldestDroppableAndKeepsReliableInOrder) {
-  auto cfg = local_config();
-  cfg.limits.ws_send_queue = 64;
-  Server s(cfg);
-  s.websocket("/ws/session/{id}", session_route());
-  s.start();
-  WsOptions o;
-  o.receive_buffer_bytes = 32 * 1024;
-  auto c = WsClient::connect(s.port(), "/ws/session/1?role=viewer", o);
+  SlowViewer v(64);
+  Server& s = *v.server;
+  WsClient& c = v.client;
   ASSERT_TRUE(c.accepted());
   ASSERT_TRUE(wait_for([&] { return s.channel_size("session/1") == 1; }));
   const int n = 10000;
@@ -287,14 +298,9 @@ TEST(NetWs, SlowClient_DropsOldestDroppableAndKeepsReliableInOrder) {
 
 // When the queue is full of reliable frames, the client is closed (1008) and counted.
 TEST(NetWs, SlowClientOnReliableFrames_IsClosed) {
-  auto cfg = local_config();
-  cfg.limits.ws_send_queue = 16;
-  Server s(cfg);
-  s.websocket("/ws/session/{id}", session_route());
-  s.start();
-  WsOptions o;
-  o.receive_buffer_bytes = 32 * 1024;
-  auto c = WsClient::connect(s.port(), "/ws/session/1?role=viewer", o);
+  SlowViewer v(16);
+  Server& s = *v.server;
+  WsClient& c = v.client;
   ASSERT_TRUE(c.accepted());
   ASSERT_TRUE(wait_for([&] { return s.channel_size("session/1") == 1; }));
   const std::string pad(2048, '.');
