@@ -8,7 +8,7 @@ REACH_DATA_DIR ?= $(abspath ../shared/data)
 export REACH_DATA_DIR
 CTEST_ARGS ?=
 
-.PHONY: all deps configure build test run eval bench golden paper-check e2e soak clean help asan-test tsan-test fuzz sanitize-smoke
+.PHONY: all deps configure build test run eval bench golden paper-check e2e soak clean help asan-test tsan-test fuzz sanitize-smoke sanitize-build sanitize-run
 
 all: build
 
@@ -32,22 +32,28 @@ configure: deps
 build: configure
 	@cmake --build $(BUILD)
 
-test: build
-	ctest --test-dir $(BUILD) --output-on-failure -j2 $(CTEST_ARGS)
-	@$(MAKE) --no-print-directory sanitize-smoke
+# Every phase timed (scripts/make-test prints the times at the end).
+test:
+	@BUILD=$(BUILD) BUILD_TYPE=$(BUILD_TYPE) CTEST_ARGS="$(CTEST_ARGS)" scripts/make-test
 
-# The sanitizer subset that `make test` runs (issue 9 §4): under ASan+UBSan the code that
-# parses what comes from outside or does the arithmetic (core, recording readers and the biosig
-# precheck, the store, calibration, HTTP parsing, the real-data online decoder, the virtual
-# subject, the study's statistics and figures: the full run found two use-after-frees there);
-# under TSan the threaded store writer and the EEG sources. The full runs: `make asan-test` / `make tsan-test`.
+# The sanitizer subset that `make test` runs: under ASan+UBSan the code that parses what comes
+# from outside or does the arithmetic (core, recording readers and the biosig precheck, the
+# store, calibration, HTTP parsing, the real-data online decoder, the virtual subject, the
+# study's statistics and figures: the full run found two use-after-frees there); under TSan the
+# threaded store writer and the EEG sources. Only these targets are built under the
+# sanitizers. The full runs: `make asan-test` / `make tsan-test`.
 ASAN_SMOKE := test_core test_eeg test_biosig_precheck test_db_store test_db_writer test_calib_model test_net_http test_online_exo test_virtual_subject test_study
 TSAN_SMOKE := test_db_writer test_eeg_sources
-sanitize-smoke: deps
+sanitize-smoke: sanitize-build
+	@$(MAKE) --no-print-directory sanitize-run
+
+sanitize-build: deps
 	@cmake --preset asan >/dev/null
 	@cmake --build build-asan -j2 --target $(ASAN_SMOKE)
 	@cmake --preset tsan >/dev/null
 	@cmake --build build-tsan -j2 --target $(TSAN_SMOKE)
+
+sanitize-run:
 	@set -e; for t in $(ASAN_SMOKE); do \
 	  echo "asan+ubsan: $$t"; \
 	  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
@@ -74,7 +80,7 @@ eval: build
 e2e: build
 	ctest --test-dir $(BUILD) --output-on-failure -L e2e
 
-# 30 minutes of mixed load on one server, memory and latency each minute (issue 9 §4).
+# 30 minutes of mixed load on one server, memory and latency each minute.
 soak: build
 	@$(PYTHON) bench/service_soak.py $(BUILD)/bin/reach
 
@@ -86,13 +92,13 @@ golden:
 	$(PYTHON) scripts/gen_golden_gmm.py > tests/golden/gmm.json
 	$(PYTHON) scripts/gen_golden_anova.py
 
-# The paper's orderings on a small virtual cohort (issue 8 §4). Not part of `make test`: on
+# The paper's orderings on a small virtual cohort. Not part of `make test`: on
 # today's virtual subjects three of its four checks fail (see README, Status), and a test
 # that is red by design would hide every other result. It prints what it measured.
 paper-check: build
 	$(BUILD)/bin/test_study_cohort
 
-# Sanitizer runs (issue 9 §4): the unit and integration tests, without the slow ones, the
+# Sanitizer runs: the unit and integration tests, without the slow ones, the
 # browser e2e and the Python-driven service tests (SAN_CTEST_ARGS overrides the selection,
 # e.g. SAN_CTEST_ARGS='-L unit'). Any sanitizer report fails the test that printed it.
 SAN_CTEST_ARGS ?= -L 'unit|integration' -LE 'slow|e2e' -E '^service[.]'
@@ -108,7 +114,7 @@ tsan-test: deps
 	TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
 	  ctest --test-dir build-tsan --output-on-failure -j2 $(SAN_CTEST_ARGS)
 
-# libFuzzer targets (issue 9 §2) for FUZZ_SECONDS each, from tests/fuzz/corpus.
+# libFuzzer targets for FUZZ_SECONDS each, from tests/fuzz/corpus.
 FUZZ_SECONDS ?= 20
 fuzz: deps
 	FUZZ_SECONDS=$(FUZZ_SECONDS) scripts/run-fuzz
