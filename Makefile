@@ -42,6 +42,8 @@ test:
 # study's statistics and figures: the full run found two use-after-frees there); under TSan the
 # threaded store writer and the EEG sources. Only these targets are built under the
 # sanitizers. The full runs: `make asan-test` / `make tsan-test`.
+# Leaks of third-party libraries that are theirs to keep (tests/lsan.supp says which and why).
+LSAN_OPTIONS := suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0
 ASAN_SMOKE := test_core test_eeg test_biosig_precheck test_db_store test_db_writer test_calib_model test_net_http test_online_exo test_virtual_subject test_study
 TSAN_SMOKE := test_db_writer test_eeg_sources
 sanitize-smoke: sanitize-build
@@ -56,8 +58,8 @@ sanitize-build: deps
 sanitize-run:
 	@set -e; for t in $(ASAN_SMOKE); do \
 	  echo "asan+ubsan: $$t"; \
-	  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-	    build-asan/bin/$$t --gtest_brief=1 2>&1 | grep -v '^Warning GDF' | tail -n 3; \
+	  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=$(LSAN_OPTIONS) \
+	    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 build-asan/bin/$$t --gtest_brief=1 2>&1 | grep -v '^Warning GDF' | tail -n 3; \
 	  test $${PIPESTATUS[0]} -eq 0 || { echo "sanitize-smoke: $$t failed under ASan+UBSan"; exit 1; }; \
 	done
 	@set -e; for t in $(TSAN_SMOKE); do \
@@ -105,7 +107,7 @@ SAN_CTEST_ARGS ?= -L 'unit|integration' -LE 'slow|e2e' -E '^service[.]'
 asan-test: deps
 	@cmake --preset asan >/dev/null
 	@cmake --build build-asan -j2
-	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=$(LSAN_OPTIONS) UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest --test-dir build-asan --output-on-failure -j2 $(SAN_CTEST_ARGS)
 
 tsan-test: deps
