@@ -69,6 +69,14 @@ void LiveSession::on_state_change(task::SessionState state, const std::string& r
     error = {{"code", "server.shutdown"}, {"message", reason}};
   }
   if (state == task::SessionState::failed) error = {{"code", "session.failed"}, {"message", reason}};
+  // An ended session's recording is complete before the session is seen ended, so that whoever
+  // reads the session's state finds its recording whole.
+  const bool ended = state != task::SessionState::running && state != task::SessionState::paused &&
+                     state != task::SessionState::created;
+  if (ended) {
+    mark(marker::kSessionEnded, "session " + s + ": " + reason);
+    if (recording_) recording_->finish({{"ended", s}});
+  }
   try {
     ctx_.store->set_session_state(rec_.id, s, error);
   } catch (const std::exception& e) {
@@ -78,10 +86,6 @@ void LiveSession::on_state_change(task::SessionState state, const std::string& r
   ctx_.log->info("session.state", {{"session_id", rec_.id}, {"state", s}, {"reason", reason}});
   if (state == task::SessionState::running) mark(marker::kSessionRunning, "session " + s + ": " + reason);
   else if (state == task::SessionState::paused) mark(marker::kSessionPaused, "session paused: " + reason);
-  else if (state != task::SessionState::created) {
-    mark(marker::kSessionEnded, "session " + s + ": " + reason);
-    if (recording_) recording_->finish({{"ended", s}});
-  }
 }
 
 void LiveSession::mark(int code, const std::string& label) {
