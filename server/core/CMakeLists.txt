@@ -9,6 +9,7 @@ add_library(reach_core
   src/itr.cpp
   src/online.cpp
   src/gmm.cpp
+  src/portable_rng.cpp
   src/brightness.cpp
   src/velocity.cpp
   src/step.cpp
