@@ -15,13 +15,21 @@ option(REACH_SANITIZE "Build with address and undefined-behaviour sanitizers" OF
 option(REACH_SANITIZE_THREAD "Build with the thread sanitizer" OFF)
 option(REACH_FUZZ "Build the libFuzzer targets into <build>/fuzz (clang only; scripts/run-fuzz)" OFF)
 
+# ccache hashes paths under the source tree relative to it (and not the build directory), so a
+# fresh clone or worktree of sources the cache has seen compiles from the cache. Absolute paths
+# passed as macros (-DREACH_SOURCE_DIR=...) stay in the hash, so no object carries another
+# tree's path.
 find_program(CCACHE_PROGRAM ccache)
-if(CCACHE_PROGRAM)
-  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+find_program(ENV_PROGRAM env)
+if(CCACHE_PROGRAM AND ENV_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER
+      "${ENV_PROGRAM}" "CCACHE_BASEDIR=${CMAKE_SOURCE_DIR}" "CCACHE_NOHASHDIR=1" "${CCACHE_PROGRAM}")
 endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
-add_compile_options(-Wall -Wextra -Wpedantic)
+# Designated initializers leave the members they do not name at their defaults on purpose;
+# GCC 12's -Wextra would warn about each of them.
+add_compile_options(-Wall -Wextra -Wpedantic -Wno-missing-field-initializers)
 if(REACH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)

@@ -44,7 +44,8 @@ test:
 # sanitizers. The full runs: `make asan-test` / `make tsan-test`.
 # Leaks of third-party libraries that are theirs to keep (tests/lsan.supp says which and why).
 LSAN_OPTIONS := suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0
-ASAN_SMOKE := test_core test_eeg test_biosig_precheck test_db_store test_db_writer test_calib_model test_net_http test_online_exo test_virtual_subject test_study
+# Longest first: scripts/sanitize-run runs them two at a time.
+ASAN_SMOKE := test_study test_core test_db_store test_db_writer test_online_exo test_virtual_subject test_calib_model test_net_http test_eeg test_biosig_precheck
 TSAN_SMOKE := test_db_writer test_eeg_sources
 sanitize-smoke: sanitize-build
 	@$(MAKE) --no-print-directory sanitize-run
@@ -56,17 +57,7 @@ sanitize-build: deps
 	@cmake --build build-tsan -j2 --target $(TSAN_SMOKE)
 
 sanitize-run:
-	@set -e; for t in $(ASAN_SMOKE); do \
-	  echo "asan+ubsan: $$t"; \
-	  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 LSAN_OPTIONS=$(LSAN_OPTIONS) \
-	    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 build-asan/bin/$$t --gtest_brief=1 2>&1 | grep -v '^Warning GDF' | tail -n 3; \
-	  test $${PIPESTATUS[0]} -eq 0 || { echo "sanitize-smoke: $$t failed under ASan+UBSan"; exit 1; }; \
-	done
-	@set -e; for t in $(TSAN_SMOKE); do \
-	  echo "tsan: $$t"; \
-	  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 build-tsan/bin/$$t --gtest_brief=1 2>&1 | tail -n 3; \
-	  test $${PIPESTATUS[0]} -eq 0 || { echo "sanitize-smoke: $$t failed under TSan"; exit 1; }; \
-	done
+	@scripts/sanitize-run "$(ASAN_SMOKE)" "$(TSAN_SMOKE)" $(CURDIR)/tests/lsan.supp
 
 # The service on its embedded defaults: 127.0.0.1:8080, var/reach.db, virtual subjects,
 # the simulated arm, the web client of the build. SERVE_ARGS adds flags (--port 0, ...).

@@ -3,8 +3,10 @@ include(GoogleTest)
 
 # reach_test(NAME SOURCES... LIBS... LABELS...): one gtest binary, its cases
 # discovered into CTest with the given labels (unit, integration, needs_data, slow).
+# COST: the seconds a slow binary's tests take, so that `ctest -j` starts them first on a fresh
+# build (with no timings of its own yet) rather than leaving them to the end.
 function(reach_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "COST" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
@@ -18,8 +20,12 @@ function(reach_test name)
     DISCOVERY_TIMEOUT 60
     TEST_LIST ${name}_TESTS)
   set(labels_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+  set(cost "")
+  if(T_COST)
+    set(cost " COST ${T_COST}")
+  endif()
   file(WRITE ${labels_file}
-    "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${T_LABELS}\")\nendif()\n")
+    "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${T_LABELS}\"${cost})\nendif()\n")
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_file})
 endfunction()
 
@@ -73,10 +79,10 @@ set_tests_properties(cli.usage_errors_exit_2_in_the_documented_form PROPERTIES L
 # and the README's deterministic figures recomputed with the commands it names beside them.
 add_test(NAME readme.commands
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/readme_commands.py $<TARGET_FILE:reach> ${PROJECT_SOURCE_DIR})
-set_tests_properties(readme.commands PROPERTIES LABELS "integration" TIMEOUT 900)
+set_tests_properties(readme.commands PROPERTIES LABELS "integration" TIMEOUT 900 COST 15)
 add_test(NAME readme.numbers
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/readme_commands.py $<TARGET_FILE:reach> ${PROJECT_SOURCE_DIR} --numbers)
-set_tests_properties(readme.numbers PROPERTIES LABELS "integration;needs_data;slow" TIMEOUT 900)
+set_tests_properties(readme.numbers PROPERTIES LABELS "integration;needs_data;slow" TIMEOUT 900 COST 60)
 add_test(NAME deploy.docker_compose_config
   COMMAND docker-compose -f ${PROJECT_SOURCE_DIR}/docker-compose.yml config -q)
 set_tests_properties(deploy.docker_compose_config PROPERTIES LABELS "unit")

@@ -11,8 +11,12 @@ foreach(t e2e_study auth_and_bad_input crash_safety websocket eeg_stream experim
           offline_to_service recordings_kept devices upload_memory)
   add_test(NAME service.${t}
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/service/test_${t}.py $<TARGET_FILE:reach>)
-  set_tests_properties(service.${t} PROPERTIES LABELS "integration" TIMEOUT 600)
+  set_tests_properties(service.${t} PROPERTIES LABELS "integration" TIMEOUT 600 COST 10)
 endforeach()
+# The slowest of them (seconds on this 2-core machine), started first by `ctest -j`.
+set_tests_properties(service.recordings_kept PROPERTIES COST 45)
+set_tests_properties(service.devices PROPERTIES COST 30)
+set_tests_properties(service.offline_to_service PROPERTIES COST 25)
 # Uploads a real GDF of the shared data set (fails with instructions when it is missing).
 add_test(NAME service.recordings_models
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/service/test_recordings_models.py $<TARGET_FILE:reach>)

@@ -12,4 +12,5 @@ reach_test(test_task_session
 reach_test(test_task_cohort
   SOURCES integration/test_task_cohort.cpp
   LIBS reach_task
-  LABELS "integration;slow")
+  LABELS "integration;slow"
+  COST 12)
