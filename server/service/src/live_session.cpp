@@ -86,6 +86,8 @@ void LiveSession::on_state_change(task::SessionState state, const std::string& r
   ctx_.log->info("session.state", {{"session_id", rec_.id}, {"state", s}, {"reason", reason}});
   if (state == task::SessionState::running) mark(marker::kSessionRunning, "session " + s + ": " + reason);
   else if (state == task::SessionState::paused) mark(marker::kSessionPaused, "session paused: " + reason);
+  std::lock_guard lock(mutex_);
+  handled_state_ = s;
 }
 
 void LiveSession::mark(int code, const std::string& label) {

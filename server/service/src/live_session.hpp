@@ -57,6 +57,18 @@ public:
   void pause_with_alert(const std::string& kind, const std::string& level, const std::string& message);
   void set_shutting_down() { shutting_down_ = true; }
   nlohmann::json hello(const std::string& role) const;  // the session's hello for a client of this role
+  // The session's state as the service has handled it: stored, published and, once ended, with
+  // its recording finished (the runner's own state changes a moment earlier). The wire's name:
+  // "aborted" for a session stopped by the server's shutdown.
+  std::string state_name() {
+    std::lock_guard lock(mutex_);
+    return handled_state_;
+  }
+  // A session stopped before it started has no state change of the runner's to handle.
+  void handled_stop_before_start() {
+    std::lock_guard lock(mutex_);
+    handled_state_ = "stopped";
+  }
   std::optional<std::string> latest_state() {
     std::lock_guard lock(mutex_);
     return last_state_.empty() ? std::nullopt : std::optional<std::string>(last_state_);
@@ -101,6 +113,7 @@ private:
   std::atomic<bool> started_{false}, shutting_down_{false};
   std::mutex mutex_;
   std::string last_state_, last_arm_;
+  std::string handled_state_ = "created";
   double last_state_pub_ = 0, last_arm_pub_ = 0;
   double v_cons_ = 0;
   double step_s_ = 0.5;

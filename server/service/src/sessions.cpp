@@ -102,8 +102,8 @@ json SessionManager::session_json(const db::Session& s) {
   json counts = {{"trials_done", 0}, {"hits", 0}, {"failures", 0}, {"steps", 0},
                  {"current_trial", -1}, {"current_attempt", 0}, {"t_s", 0.0}};
   if (auto live = find(s.id)) {
-    // The loop's own state: the stored one may lag (e.g. while the store cannot be written).
-    if (live->started()) j["state"] = task::to_string(live->runner().state());
+    // The live session's state: the stored one may lag (e.g. while the store cannot be written).
+    if (live->started()) j["state"] = live->state_name();
     const auto c = live->runner().counts();
     counts = {{"trials_done", c.trials_done}, {"hits", c.hits},           {"failures", c.failures},
               {"steps", c.steps},             {"current_trial", c.current_trial}, {"current_attempt", c.current_attempt},
@@ -233,8 +233,9 @@ json SessionManager::control(std::int64_t id, const std::string& action) {
   if (!live) throw conflict(rec->state);
   auto& runner = live->runner();
   const auto state = runner.state();
-  auto wait_for = [&](auto pred) {
-    for (int i = 0; i < 400 && !pred(runner.state()); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  // Until the service has handled the runner's change away from `from` (the reply shows it).
+  auto wait_for = [&](const char* from) {
+    for (int i = 0; i < 400 && live->state_name() == from; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   };
   using S = task::SessionState;
   if (action == "start") {
@@ -245,21 +246,22 @@ json SessionManager::control(std::int64_t id, const std::string& action) {
       live->last_operator_wall_s = wall_s();  // unattended time counts from the start
     }
     runner.start();
-    wait_for([](S s) { return s != S::created; });
+    wait_for("created");
   } else if (action == "pause") {
     if (state != S::running) throw conflict(task::to_string(state));
     runner.pause();
-    wait_for([](S s) { return s != S::running; });
+    wait_for("running");
   } else if (action == "resume") {
     if (state != S::paused) throw conflict(task::to_string(state));
     runner.resume();
-    wait_for([](S s) { return s != S::paused; });
+    wait_for("paused");
   } else if (action == "stop") {
     if (state != S::created && state != S::running && state != S::paused) throw conflict(task::to_string(state));
     if (state == S::created && !live->started()) {
       live->mark_started();
       ctx_.store->set_session_state(id, "stopped");
       live->publish({{"type", "session"}, {"state", "stopped"}, {"reason", "stopped before it started"}}, net::Priority::reliable);
+      live->handled_stop_before_start();
       runner.stop();
     } else {
       runner.stop();
@@ -296,7 +298,7 @@ std::vector<std::string> SessionManager::greeting(std::int64_t id, const std::st
     return out;
   }
   out.push_back(wire_text(live->hello(role)));
-  out.push_back(wire_text(json({{"type", "session"}, {"state", task::to_string(live->runner().state())}, {"reason", "connected"}})));
+  out.push_back(wire_text(json({{"type", "session"}, {"state", live->state_name()}, {"reason", "connected"}})));
   return out;
 }
 
