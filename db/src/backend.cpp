@@ -5,7 +5,7 @@
 namespace reach::db {
 
 std::string redacted_target(const std::string& target) {
-  if (!detail::is_postgresql_target(target)) return target;
+  if (!is_postgresql_target(target)) return target;
   const std::size_t auth = target.find("://") + 3;
   const std::size_t end = std::min(target.find_first_of("/?", auth), target.size());
   std::string out = target;
@@ -18,15 +18,15 @@ std::string redacted_target(const std::string& target) {
   return std::regex_replace(out, password_param, "$1***");
 }
 
+bool is_postgresql_target(std::string_view target) {
+  return target.starts_with("postgresql://") || target.starts_with("postgres://");
+}
+
 }  // namespace reach::db
 
 namespace reach::db::detail {
 
 const char* dialect_name(Dialect d) { return d == Dialect::postgresql ? "postgresql" : "sqlite"; }
-
-bool is_postgresql_target(std::string_view target) {
-  return target.starts_with("postgresql://") || target.starts_with("postgres://");
-}
 
 nlohmann::json Statement::json(int col) const {
   if (is_null(col)) return nullptr;

@@ -89,9 +89,6 @@ public:
   virtual std::string integrity_check() = 0;  // "ok" or the engine's report
 };
 
-// What open() and open_read_only() connect to: a file path (SQLite) or a PostgreSQL URI.
-bool is_postgresql_target(std::string_view target);
-
 // Throws db.open_failed (naming the target, never its password).
 std::unique_ptr<Connection> open_sqlite(const std::string& path, const StoreOptions& o, bool read_only);
 std::unique_ptr<Connection> open_postgresql(const std::string& url, const StoreOptions& o, bool read_only);

@@ -3,34 +3,19 @@
 
 namespace reach::db {
 
-using detail::Columns;
-
 namespace {
 
-const Columns<Calibration>& calibration_columns() {
-  static const Columns<Calibration> c = {
-      {"id", &Calibration::id},
-      {"subject_id", &Calibration::subject_id},
-      {"status", &Calibration::status},
-      {"request", &Calibration::request},
-      {"progress", &Calibration::progress},
-      {"report", &Calibration::report},
-      {"model_id", &Calibration::model_id},
-      {"recording_id", &Calibration::recording_id},
-      {"error", &Calibration::error},
-      {"created_utc", &Calibration::created_utc},
-      {"finished_utc", &Calibration::finished_utc}};
-  return c;
-}
+const Columns<Calibration> calibration_columns = {
+    {"id", &Calibration::id}, {"subject_id", &Calibration::subject_id}, {"status", &Calibration::status},
+    {"request", &Calibration::request}, {"progress", &Calibration::progress},
+    {"report", &Calibration::report}, {"model_id", &Calibration::model_id},
+    {"recording_id", &Calibration::recording_id}, {"error", &Calibration::error},
+    {"created_utc", &Calibration::created_utc}, {"finished_utc", &Calibration::finished_utc}};
 
-const Columns<Experiment>& experiment_columns() {
-  static const Columns<Experiment> c = {
-      {"id", &Experiment::id},         {"status", &Experiment::status},
-      {"request", &Experiment::request}, {"progress", &Experiment::progress},
-      {"summary", &Experiment::summary}, {"error", &Experiment::error},
-      {"created_utc", &Experiment::created_utc}, {"finished_utc", &Experiment::finished_utc}};
-  return c;
-}
+const Columns<Experiment> experiment_columns = {
+    {"id", &Experiment::id}, {"status", &Experiment::status}, {"request", &Experiment::request},
+    {"progress", &Experiment::progress}, {"summary", &Experiment::summary}, {"error", &Experiment::error},
+    {"created_utc", &Experiment::created_utc}, {"finished_utc", &Experiment::finished_utc}};
 
 // A new job row: running, its request, no progress yet.
 template <class Job> Job new_job(const nlohmann::json& request) {
@@ -56,16 +41,16 @@ Calibration Store::insert_calibration(std::int64_t subject_id, const nlohmann::j
   return impl_->write("insert_calibration", [&] {
     auto c = new_job<Calibration>(request);
     c.subject_id = subject_id;
-    return impl_->insert("calibrations", calibration_columns(), c, "insert_calibration");
+    return impl_->insert("calibrations", calibration_columns, c, "insert_calibration");
   });
 }
 
 std::optional<Calibration> Store::calibration(std::int64_t id) {
-  return impl_->read([&] { return impl_->by_id(calibration_columns(), "calibrations", id); });
+  return impl_->read([&] { return impl_->by_id(calibration_columns, "calibrations", id); });
 }
 
 Page<Calibration> Store::calibrations(std::int64_t subject_id, const PageRequest& page) {
-  return impl_->list(calibration_columns(), "calibrations", page, "subject_id", subject_id);
+  return impl_->list(calibration_columns, "calibrations", page, "subject_id", subject_id);
 }
 
 void Store::update_calibration_progress(std::int64_t id, const nlohmann::json& progress) {
@@ -89,16 +74,16 @@ void Store::finish_calibration(std::int64_t id, const std::string& status, const
 // --- experiments ------------------------------------------------------------------------------
 Experiment Store::insert_experiment(const nlohmann::json& request) {
   return impl_->write("insert_experiment", [&] {
-    return impl_->insert("experiments", experiment_columns(), new_job<Experiment>(request), "insert_experiment");
+    return impl_->insert("experiments", experiment_columns, new_job<Experiment>(request), "insert_experiment");
   });
 }
 
 std::optional<Experiment> Store::experiment(std::int64_t id) {
-  return impl_->read([&] { return impl_->by_id(experiment_columns(), "experiments", id); });
+  return impl_->read([&] { return impl_->by_id(experiment_columns, "experiments", id); });
 }
 
 Page<Experiment> Store::experiments(const PageRequest& page) {
-  return impl_->list(experiment_columns(), "experiments", page);
+  return impl_->list(experiment_columns, "experiments", page);
 }
 
 void Store::update_experiment_progress(std::int64_t id, const nlohmann::json& progress) {

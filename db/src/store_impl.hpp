@@ -12,6 +12,7 @@
 #include <string_view>
 #include <type_traits>
 #include <unordered_map>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -108,6 +109,9 @@ inline nlohmann::json or_object(const nlohmann::json& j) { return j.is_null() ? 
 
 namespace reach::db {
 
+// The type each store_*.cpp declares its tables' columns with.
+using detail::Columns;
+
 struct Store::Impl {
   using Clock = std::chrono::steady_clock;
   static constexpr std::size_t kMaxLatencies = 4096;  // /metrics scrapes far more often than this fills
@@ -121,11 +125,22 @@ struct Store::Impl {
   std::deque<double> latencies_s;
 
   // A cached statement, reset for a new use; the guard releases it again when the use ends.
-  struct Use {
-    detail::Statement& s;
-    ~Use() { s.release(); }
-    detail::Statement* operator->() { return &s; }
-    detail::Statement& operator*() { return s; }
+  // Moving hands the use on; it is never copied, so the statement is released exactly once.
+  class Use {
+  public:
+    explicit Use(detail::Statement& s) : s_(&s) {}
+    Use(Use&& o) noexcept : s_(std::exchange(o.s_, nullptr)) {}
+    Use(const Use&) = delete;
+    Use& operator=(const Use&) = delete;
+    Use& operator=(Use&&) = delete;
+    ~Use() {
+      if (s_) s_->release();
+    }
+    detail::Statement* operator->() { return s_; }
+    detail::Statement& operator*() { return *s_; }
+
+  private:
+    detail::Statement* s_;
   };
   Use q(const std::string& sql, std::string_view op) {
     auto it = cache.find(sql);
@@ -192,9 +207,26 @@ struct Store::Impl {
   }
   // The row of table with this id (the first column is the id).
   template <class T> std::optional<T> by_id(const detail::Columns<T>& cols, std::string_view table, std::int64_t id) {
-    auto u = q(detail::select_sql(cols, table, "WHERE id = ?1"), table);
-    u->bind(1, id);
-    return one(std::move(u), cols);
+    return one_with(cols, table, "WHERE id = ?1", id, table);
+  }
+  // The rows of table that `rest` (a WHERE clause on ?1, then the order) selects for key: all
+  // of them, or the first.
+  template <class T>
+  Use keyed(const detail::Columns<T>& cols, std::string_view table, std::string_view rest, std::int64_t key,
+            std::string_view op) {
+    Use u = q(detail::select_sql(cols, table, rest), op);
+    u->bind(1, key);
+    return u;
+  }
+  template <class T>
+  std::vector<T> all_with(const detail::Columns<T>& cols, std::string_view table, std::string_view rest,
+                          std::int64_t key, std::string_view op) {
+    return all(keyed(cols, table, rest, key, op), cols);
+  }
+  template <class T>
+  std::optional<T> one_with(const detail::Columns<T>& cols, std::string_view table, std::string_view rest,
+                            std::int64_t key, std::string_view op) {
+    return one(keyed(cols, table, rest, key, op), cols);
   }
   // One more than asked is fetched to know whether there is a next page.
   template <class T>

@@ -4,17 +4,12 @@
 
 namespace reach::db {
 
-using detail::Columns;
-
 namespace {
 
-const Columns<Model>& model_columns() {
-  static const Columns<Model> c = {{"id", &Model::id},         {"subject_id", &Model::subject_id},
-                                   {"version", &Model::version}, {"active", &Model::active},
-                                   {"calibration_id", &Model::calibration_id}, {"model", &Model::model},
-                                   {"created_utc", &Model::created_utc}};
-  return c;
-}
+const Columns<Model> model_columns = {
+    {"id", &Model::id}, {"subject_id", &Model::subject_id}, {"version", &Model::version},
+    {"active", &Model::active}, {"calibration_id", &Model::calibration_id}, {"model", &Model::model},
+    {"created_utc", &Model::created_utc}};
 
 }  // namespace
 
@@ -33,34 +28,29 @@ Model Store::insert_model(std::int64_t subject_id, std::optional<std::int64_t> c
     if (activate)
       impl_->q("UPDATE models SET active = 0 WHERE subject_id = ?1 AND active = 1", "insert_model")
           ->bind(1, subject_id).run();
-    return impl_->insert("models", model_columns(), m, "insert_model");
+    return impl_->insert("models", model_columns, m, "insert_model");
   });
 }
 
 std::optional<Model> Store::model(std::int64_t id) {
-  return impl_->read([&] { return impl_->by_id(model_columns(), "models", id); });
+  return impl_->read([&] { return impl_->by_id(model_columns, "models", id); });
 }
 
 std::vector<Model> Store::models(std::int64_t subject_id) {
   return impl_->read([&] {
-    auto u = impl_->q(detail::select_sql(model_columns(), "models", "WHERE subject_id = ?1 ORDER BY version"), "models");
-    u->bind(1, subject_id);
-    return impl_->all(std::move(u), model_columns());
+    return impl_->all_with(model_columns, "models", "WHERE subject_id = ?1 ORDER BY version", subject_id, "models");
   });
 }
 
 std::optional<Model> Store::active_model(std::int64_t subject_id) {
   return impl_->read([&] {
-    auto u = impl_->q(detail::select_sql(model_columns(), "models", "WHERE subject_id = ?1 AND active = 1"),
-                      "active_model");
-    u->bind(1, subject_id);
-    return impl_->one(std::move(u), model_columns());
+    return impl_->one_with(model_columns, "models", "WHERE subject_id = ?1 AND active = 1", subject_id, "active_model");
   });
 }
 
 bool Store::activate_model(std::int64_t subject_id, std::int64_t model_id) {
   return impl_->write("activate_model", [&] {
-    const auto m = impl_->by_id(model_columns(), "models", model_id);
+    const auto m = impl_->by_id(model_columns, "models", model_id);
     if (!m || m->subject_id != subject_id) return false;
     impl_->q("UPDATE models SET active = 0 WHERE subject_id = ?1 AND active = 1 AND id <> ?2", "activate_model")
         ->bind(1, subject_id).bind(2, model_id).run();

@@ -3,18 +3,14 @@
 
 namespace reach::db {
 
-using detail::Columns;
-
 namespace {
 
-const Columns<Recording>& recording_columns() {
-  static const Columns<Recording> c = {
-      {"id", &Recording::id},           {"subject_id", &Recording::subject_id}, {"origin", &Recording::origin},
-      {"format", &Recording::format},   {"path", &Recording::path},             {"bytes", &Recording::bytes},
-      {"sha256_hex", &Recording::sha256_hex}, {"srate_hz", &Recording::srate_hz}, {"n_channels", &Recording::n_channels},
-      {"n_samples", &Recording::n_samples}, {"meta", &Recording::meta},          {"created_utc", &Recording::created_utc}};
-  return c;
-}
+const Columns<Recording> recording_columns = {
+    {"id", &Recording::id}, {"subject_id", &Recording::subject_id}, {"origin", &Recording::origin},
+    {"format", &Recording::format}, {"path", &Recording::path}, {"bytes", &Recording::bytes},
+    {"sha256_hex", &Recording::sha256_hex}, {"srate_hz", &Recording::srate_hz},
+    {"n_channels", &Recording::n_channels}, {"n_samples", &Recording::n_samples}, {"meta", &Recording::meta},
+    {"created_utc", &Recording::created_utc}};
 
 }  // namespace
 
@@ -24,7 +20,7 @@ Recording Store::insert_recording(const Recording& r) {
     Recording row = r;
     row.meta = detail::or_object(r.meta);
     row.created_utc = utc_now();
-    return impl_->insert("recordings", recording_columns(), row, "insert_recording");
+    return impl_->insert("recordings", recording_columns, row, "insert_recording");
   });
 }
 
@@ -55,10 +51,10 @@ std::int64_t Store::recordings_bytes() {
 std::vector<Recording> Store::unfinished_recordings() {
   // json_extract is SQLite's; the PostgreSQL migrations define the same function on jsonb.
   return impl_->read([&] {
-    return impl_->all(impl_->q(detail::select_sql(recording_columns(), "recordings",
+    return impl_->all(impl_->q(detail::select_sql(recording_columns, "recordings",
                                                   "WHERE json_extract(meta, '$.status') = 'recording' ORDER BY id"),
                                "unfinished_recordings"),
-                      recording_columns());
+                      recording_columns);
   });
 }
 
@@ -70,11 +66,11 @@ void Store::set_session_recording(std::int64_t session_id, std::int64_t recordin
 }
 
 std::optional<Recording> Store::recording(std::int64_t id) {
-  return impl_->read([&] { return impl_->by_id(recording_columns(), "recordings", id); });
+  return impl_->read([&] { return impl_->by_id(recording_columns, "recordings", id); });
 }
 
 Page<Recording> Store::recordings(std::int64_t subject_id, const PageRequest& page) {
-  return impl_->list(recording_columns(), "recordings", page, "subject_id", subject_id);
+  return impl_->list(recording_columns, "recordings", page, "subject_id", subject_id);
 }
 
 }  // namespace reach::db

@@ -3,29 +3,21 @@
 
 namespace reach::db {
 
-using detail::Columns;
-
 namespace {
 
-const Columns<Session>& session_columns() {
-  static const Columns<Session> c = {
-      {"id", &Session::id},           {"subject_id", &Session::subject_id},   {"model_id", &Session::model_id},
-      {"state", &Session::state},     {"config", &Session::config},           {"error", &Session::error},
-      {"created_utc", &Session::created_utc}, {"started_utc", &Session::started_utc},
-      {"ended_utc", &Session::ended_utc}, {"recording_id", &Session::recording_id}};
-  return c;
-}
+const Columns<Session> session_columns = {
+    {"id", &Session::id}, {"subject_id", &Session::subject_id}, {"model_id", &Session::model_id},
+    {"state", &Session::state}, {"config", &Session::config}, {"error", &Session::error},
+    {"created_utc", &Session::created_utc}, {"started_utc", &Session::started_utc},
+    {"ended_utc", &Session::ended_utc}, {"recording_id", &Session::recording_id}};
 
 // "index" is an SQL keyword, hence trial_index.
-const Columns<Trial>& trial_columns() {
-  static const Columns<Trial> c = {
-      {"id", &Trial::id},           {"session_id", &Trial::session_id}, {"subject_id", &Trial::subject_id},
-      {"method", &Trial::method},   {"task", &Trial::task},             {"trial_index", &Trial::index},
-      {"attempt", &Trial::attempt}, {"status", &Trial::status},         {"targets", &Trial::targets},
-      {"metrics", &Trial::metrics}, {"start_t_s", &Trial::start_t_s},   {"end_t_s", &Trial::end_t_s},
-      {"created_utc", &Trial::created_utc}};
-  return c;
-}
+const Columns<Trial> trial_columns = {
+    {"id", &Trial::id}, {"session_id", &Trial::session_id}, {"subject_id", &Trial::subject_id},
+    {"method", &Trial::method}, {"task", &Trial::task}, {"trial_index", &Trial::index},
+    {"attempt", &Trial::attempt}, {"status", &Trial::status}, {"targets", &Trial::targets},
+    {"metrics", &Trial::metrics}, {"start_t_s", &Trial::start_t_s}, {"end_t_s", &Trial::end_t_s},
+    {"created_utc", &Trial::created_utc}};
 
 }  // namespace
 
@@ -38,16 +30,16 @@ Session Store::insert_session(std::int64_t subject_id, std::optional<std::int64_
     s.model_id = model_id;
     s.config = detail::or_object(config);
     s.created_utc = utc_now();
-    return impl_->insert("sessions", session_columns(), s, "insert_session");
+    return impl_->insert("sessions", session_columns, s, "insert_session");
   });
 }
 
 std::optional<Session> Store::session(std::int64_t id) {
-  return impl_->read([&] { return impl_->by_id(session_columns(), "sessions", id); });
+  return impl_->read([&] { return impl_->by_id(session_columns, "sessions", id); });
 }
 
 Page<Session> Store::sessions(std::optional<std::int64_t> subject_id, const PageRequest& page) {
-  return impl_->list(session_columns(), "sessions", page, "subject_id", subject_id);
+  return impl_->list(session_columns, "sessions", page, "subject_id", subject_id);
 }
 
 void Store::set_session_state(std::int64_t id, const std::string& state, const nlohmann::json& error) {
@@ -91,7 +83,7 @@ Trial Store::insert_trial(const Trial& t) {
     Trial row = t;
     if (row.targets.is_null()) row.targets = nlohmann::json::array();
     row.created_utc = utc_now();
-    return impl_->insert("trials", trial_columns(), row, "insert_trial");
+    return impl_->insert("trials", trial_columns, row, "insert_trial");
   });
 }
 
@@ -105,7 +97,7 @@ void Store::finish_trial(std::int64_t id, const std::string& status, const nlohm
 }
 
 std::optional<Trial> Store::trial(std::int64_t id) {
-  return impl_->read([&] { return impl_->by_id(trial_columns(), "trials", id); });
+  return impl_->read([&] { return impl_->by_id(trial_columns, "trials", id); });
 }
 
 Page<Trial> Store::trials(const TrialFilter& f, const PageRequest& page) {
@@ -120,14 +112,14 @@ Page<Trial> Store::trials(const TrialFilter& f, const PageRequest& page) {
   if (f.status) where += " AND status = ?6";
   where += " ORDER BY id LIMIT ?7";
   return impl_->read([&] {
-    auto u = impl_->q(detail::select_sql(trial_columns(), "trials", where), "trials");
+    auto u = impl_->q(detail::select_sql(trial_columns, "trials", where), "trials");
     u->bind(1, page.after_id);
     if (f.subject_id) u->bind(2, *f.subject_id);
     if (f.session_id) u->bind(3, *f.session_id);
     if (f.method) u->bind(4, *f.method);
     if (f.task) u->bind(5, *f.task);
     if (f.status) u->bind(6, *f.status);
-    return impl_->page(std::move(u), page, 7, trial_columns());
+    return impl_->page(std::move(u), page, 7, trial_columns);
   });
 }
 

@@ -3,23 +3,16 @@
 
 namespace reach::db {
 
-using detail::Columns;
-
 namespace {
 
-const Columns<Subject>& subject_columns() {
-  static const Columns<Subject> c = {{"id", &Subject::id}, {"code", &Subject::code}, {"notes", &Subject::notes},
-                                     {"created_utc", &Subject::created_utc}, {"updated_utc", &Subject::updated_utc}};
-  return c;
-}
+const Columns<Subject> subject_columns = {
+    {"id", &Subject::id}, {"code", &Subject::code}, {"notes", &Subject::notes},
+    {"created_utc", &Subject::created_utc}, {"updated_utc", &Subject::updated_utc}};
 
-const Columns<Token>& token_columns() {
-  static const Columns<Token> c = {{"id", &Token::id},           {"role", &Token::role},
-                                   {"label", &Token::label},     {"salt_hex", &Token::salt_hex},
-                                   {"hash_hex", &Token::hash_hex}, {"created_utc", &Token::created_utc},
-                                   {"revoked_utc", &Token::revoked_utc}};
-  return c;
-}
+const Columns<Token> token_columns = {
+    {"id", &Token::id}, {"role", &Token::role}, {"label", &Token::label}, {"salt_hex", &Token::salt_hex},
+    {"hash_hex", &Token::hash_hex}, {"created_utc", &Token::created_utc},
+    {"revoked_utc", &Token::revoked_utc}};
 
 void require_code(const std::string& code) { require(!code.empty(), "code", "\"\"", "a non-empty code"); }
 
@@ -30,16 +23,16 @@ Subject Store::insert_subject(const std::string& code, const std::string& notes)
   require_code(code);
   return impl_->write("insert_subject", [&] {
     const std::string now = utc_now();
-    return impl_->insert("subjects", subject_columns(),
+    return impl_->insert("subjects", subject_columns,
                          Subject{.code = code, .notes = notes, .created_utc = now, .updated_utc = now}, "insert_subject");
   });
 }
 
 std::optional<Subject> Store::subject(std::int64_t id) {
-  return impl_->read([&] { return impl_->by_id(subject_columns(), "subjects", id); });
+  return impl_->read([&] { return impl_->by_id(subject_columns, "subjects", id); });
 }
 
-Page<Subject> Store::subjects(const PageRequest& page) { return impl_->list(subject_columns(), "subjects", page); }
+Page<Subject> Store::subjects(const PageRequest& page) { return impl_->list(subject_columns, "subjects", page); }
 
 std::optional<Subject> Store::update_subject(std::int64_t id, const std::optional<std::string>& code,
                                              const std::optional<std::string>& notes) {
@@ -50,7 +43,7 @@ std::optional<Subject> Store::update_subject(std::int64_t id, const std::optiona
              "update_subject")
         ->bind(1, id).bind(2, code).bind(3, notes).bind(4, utc_now()).run();
     if (impl_->changes() == 0) return std::nullopt;
-    return impl_->by_id(subject_columns(), "subjects", id);
+    return impl_->by_id(subject_columns, "subjects", id);
   });
 }
 
@@ -67,7 +60,7 @@ Token Store::insert_token(const std::string& role, const std::string& label, con
   detail::require_one_of("role", role, {"admin", "operator", "supervisor"});
   return impl_->write("insert_token", [&] {
     return impl_->insert(
-        "tokens", token_columns(),
+        "tokens", token_columns,
         Token{.role = role, .label = label, .salt_hex = salt_hex, .hash_hex = hash_hex, .created_utc = utc_now(), .revoked_utc = {}},
         "insert_token");
   });
@@ -75,13 +68,13 @@ Token Store::insert_token(const std::string& role, const std::string& label, con
 
 std::vector<Token> Store::active_tokens() {
   return impl_->read([&] {
-    return impl_->all(impl_->q(detail::select_sql(token_columns(), "tokens", "WHERE revoked_utc IS NULL ORDER BY id"),
+    return impl_->all(impl_->q(detail::select_sql(token_columns, "tokens", "WHERE revoked_utc IS NULL ORDER BY id"),
                                "active_tokens"),
-                      token_columns());
+                      token_columns);
   });
 }
 
-Page<Token> Store::tokens(const PageRequest& page) { return impl_->list(token_columns(), "tokens", page); }
+Page<Token> Store::tokens(const PageRequest& page) { return impl_->list(token_columns, "tokens", page); }
 
 bool Store::revoke_token(std::int64_t id) {
   return impl_->write("revoke_token", [&] {

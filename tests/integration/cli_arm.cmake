@@ -1,10 +1,7 @@
 # Runs `reach arm --follow 27,0 --seconds 5 --json` and checks the documented JSON: a 50 Hz
 # trace of t, x, y, z (mm), tilt_deg, the wall-clock time, the board rectangle; and the motion.
-execute_process(COMMAND "${REACH}" arm --follow 27,0 --seconds 5 --json
-                OUTPUT_VARIABLE out ERROR_VARIABLE err RESULT_VARIABLE rc)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "reach arm failed (${rc}): ${err}")
-endif()
+include("${CMAKE_CURRENT_LIST_DIR}/reach_cli.cmake")
+reach_ok(out arm --follow 27,0 --seconds 5 --json)
 string(JSON n LENGTH "${out}" trace)
 if(NOT n EQUAL 251)
   message(FATAL_ERROR "expected 251 trace points (0..5 s at 50 Hz), got ${n}")
@@ -45,8 +42,5 @@ foreach(check "${x0} > -475.01" "${x0} < -474.99" "${y1} > -1" "${y1} < 1" "${x1
   endif()
 endforeach()
 # A malformed velocity is a clear error naming the option, exit status 2.
-execute_process(COMMAND "${REACH}" arm --follow 27 OUTPUT_VARIABLE o2 ERROR_VARIABLE err2 RESULT_VARIABLE rc2)
-if(NOT rc2 EQUAL 2 OR NOT err2 MATCHES "--follow")
-  message(FATAL_ERROR "bad --follow gave rc=${rc2}: ${err2}")
-endif()
+reach_usage_error(--follow arm --follow 27)
 message(STATUS "reach arm: end (${x1}, ${y1}, ${z1}) mm, tilt ${tilt1} deg, wall ${wall} s")

@@ -1,14 +1,11 @@
 # `reach calibrate --source virtual --subject-seed 3 --json --model-out F`: the report has the
 # documented keys with fractions in [0, 1], and the model file is JSON with its format_version.
+include("${CMAKE_CURRENT_LIST_DIR}/reach_cli.cmake")
 set(model_file "${CMAKE_CURRENT_BINARY_DIR}/cli_calibrate_model.json")
 file(REMOVE "${model_file}")
 set(rec_file "${CMAKE_CURRENT_BINARY_DIR}/cli_calibrate_recording")
-execute_process(COMMAND "${REACH}" calibrate --source virtual --subject-seed 3 --json --quiet --model-out "${model_file}"
-                        --recording-out "${rec_file}"
-                OUTPUT_VARIABLE out ERROR_VARIABLE err RESULT_VARIABLE rc)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "reach calibrate failed (${rc}): ${err}")
-endif()
+reach_ok(out calibrate --source virtual --subject-seed 3 --json --quiet --model-out "${model_file}"
+                       --recording-out "${rec_file}")
 foreach(key cca_accuracy brightness_accuracy K sigma d_m v_cons)
   string(JSON v ERROR_VARIABLE e GET "${out}" ${key})
   if(e)
@@ -31,16 +28,12 @@ if(NOT version EQUAL 1)
   message(FATAL_ERROR "model format_version ${version}")
 endif()
 # Retraining from the kept recording gives the same report.
-execute_process(COMMAND "${REACH}" calibrate --recording "${rec_file}.json" --json --quiet
-                OUTPUT_VARIABLE out3 RESULT_VARIABLE rc3)
+reach_ok(out3 calibrate --recording "${rec_file}.json" --json --quiet)
 string(JSON cca3 GET "${out3}" cca_accuracy)
 string(JSON bright3 GET "${out3}" brightness_accuracy)
-if(NOT rc3 EQUAL 0 OR NOT cca3 EQUAL cca OR NOT bright3 EQUAL bright)
+if(NOT cca3 EQUAL cca OR NOT bright3 EQUAL bright)
   message(FATAL_ERROR "retraining from the recording gave ${cca3}/${bright3}, the live run ${cca}/${bright}")
 endif()
 file(REMOVE "${rec_file}.f32" "${rec_file}.json" "${model_file}")
-execute_process(COMMAND "${REACH}" calibrate --source amplifier --quiet RESULT_VARIABLE rc2 ERROR_VARIABLE err2)
-if(NOT rc2 EQUAL 2 OR NOT err2 MATCHES "--source")
-  message(FATAL_ERROR "unknown source gave rc=${rc2}: ${err2}")
-endif()
+reach_usage_error(--source calibrate --source amplifier --quiet)
 message(STATUS "reach calibrate: CCA ${cca}, brightness ${bright}")

@@ -1,8 +1,6 @@
-execute_process(COMMAND "${REACH}" cohort --subjects 10 --json --quiet
-                OUTPUT_VARIABLE out ERROR_VARIABLE err RESULT_VARIABLE rc)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "reach cohort failed (${rc}): ${err}")
-endif()
+# `reach cohort --subjects 10 --json`: the virtual cohort's mean accuracies within the documented bands.
+include("${CMAKE_CURRENT_LIST_DIR}/reach_cli.cmake")
+reach_ok(out cohort --subjects 10 --json --quiet)
 string(JSON n LENGTH "${out}" subjects)
 string(JSON cca GET "${out}" mean_cca_accuracy)
 string(JSON bright GET "${out}" mean_brightness_accuracy)

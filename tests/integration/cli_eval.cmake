@@ -1,5 +1,6 @@
 # Runs `reach eval --json` on the real data set (the authors' protocol, two subjects) and
 # checks the documented JSON shape and the published accuracies of those subjects.
+include("${CMAKE_CURRENT_LIST_DIR}/reach_cli.cmake")
 if(DEFINED ENV{REACH_DATA_DIR})
   set(data "$ENV{REACH_DATA_DIR}/ssvep-exo-kalunga2016")
 else()
@@ -9,11 +10,7 @@ if(NOT EXISTS "${data}/sessions.csv")
   message(FATAL_ERROR "real-EEG data set not found at ${data}: set REACH_DATA_DIR (see README), "
                       "or leave this test out with `ctest -LE needs_data`")
 endif()
-execute_process(COMMAND "${REACH}" eval --dataset "${data}" --protocol lin2007 --subjects 01,03 --json --quiet
-                OUTPUT_VARIABLE out ERROR_VARIABLE err RESULT_VARIABLE rc)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "reach eval failed (${rc}): ${err}")
-endif()
+reach_ok(out eval --dataset "${data}" --protocol lin2007 --subjects 01,03 --json --quiet)
 string(JSON method GET "${out}" method)
 string(JSON window GET "${out}" window_s)
 string(JSON n_subjects LENGTH "${out}" subjects)
@@ -34,9 +31,5 @@ if(s1_itr LESS 16.31 OR s1_itr GREATER 16.33)
   message(FATAL_ERROR "S1 ITR ${s1_itr} bits/min, published 16.32")
 endif()
 # A bad option is a clear error naming it, exit status 2.
-execute_process(COMMAND "${REACH}" eval --dataset "${data}" --method lda --quiet
-                OUTPUT_VARIABLE out2 ERROR_VARIABLE err2 RESULT_VARIABLE rc2)
-if(NOT rc2 EQUAL 2 OR NOT err2 MATCHES "--method")
-  message(FATAL_ERROR "bad --method gave rc=${rc2}: ${err2}")
-endif()
+reach_usage_error(--method eval --dataset "${data}" --method lda --quiet)
 message(STATUS "reach eval: S1 ${s1_correct}/${s1_n}, S3 ${s3_correct}/48, mean ${mean}")

@@ -1,12 +1,9 @@
 # `reach experiment --json --out DIR` on 2 virtual subjects: the summary object (three methods
 # × eight metrics, an ANOVA per metric, wall_s) and the files of the report.
+include("${CMAKE_CURRENT_LIST_DIR}/reach_cli.cmake")
 set(dir "${WORK}/cli_experiment_out")
 file(REMOVE_RECURSE "${dir}")
-execute_process(COMMAND "${REACH}" experiment --subjects 2 --seed 3 --jobs 2 --json --out "${dir}"
-                OUTPUT_VARIABLE out ERROR_VARIABLE err RESULT_VARIABLE rc)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "reach experiment failed (${rc}): ${err}")
-endif()
+reach_ok(out experiment --subjects 2 --seed 3 --jobs 2 --json --out "${dir}")
 string(JSON n_top LENGTH "${out}")
 string(JSON n_methods LENGTH "${out}" methods)
 string(JSON n_anova LENGTH "${out}" anova)
@@ -43,11 +40,7 @@ if(NOT md MATCHES "Table I" OR NOT md MATCHES "F\\(2, 2\\)" OR NOT md MATCHES "2
   message(FATAL_ERROR "report.md lacks its tables, ANOVA or the paper's numbers")
 endif()
 # The analysis alone, from the written trials.csv: the same summary (wall_s aside).
-execute_process(COMMAND "${REACH}" experiment --from-trials "${dir}/trials.csv"
-                OUTPUT_VARIABLE again ERROR_VARIABLE err RESULT_VARIABLE rc)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "reach experiment --from-trials failed (${rc}): ${err}")
-endif()
+reach_ok(again experiment --from-trials "${dir}/trials.csv")
 string(JSON a REMOVE "${out}" wall_s)
 string(JSON b REMOVE "${again}" wall_s)
 if(NOT a STREQUAL b)

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <mutex>
 #include <numeric>
 #include <thread>
@@ -12,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "reach/calib/protocol.hpp"
+#include "reach/core/step.hpp"
 #include "reach/eeg/virtual_subject.hpp"
 #include "reach/sim/sim_arm.hpp"
 #include "reach/task/session.hpp"
@@ -22,6 +24,25 @@ using namespace reach;
 using namespace reach::task;
 
 constexpr std::uint64_t kSubject = 1;
+
+// Polls done() in wall time until it holds or the deadline passes; says whether it held.
+bool wait_until(const std::function<bool()>& done, std::chrono::steady_clock::time_point deadline,
+                std::chrono::microseconds poll = std::chrono::microseconds(100)) {
+  while (!done()) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(poll);
+  }
+  return true;
+}
+
+// One single-target trial far from the centre (the arm is moving there), one attempt.
+SessionConfig one_far_trial(double timeout_s) {
+  SessionConfig cfg;
+  cfg.trials = {{{900.0, 120.0}}};
+  cfg.task.max_attempts = 1;
+  cfg.task.single_timeout_s = timeout_s;
+  return cfg;
+}
 
 // Calibration (4 blocks × 8 trials on a SimulatedClock) and training, 1 s windows; once per
 // test process.
@@ -272,18 +293,12 @@ TEST(TaskSession, SameSeed_FastRunsGiveIdenticalStepRecords) {
     EXPECT_EQ(a.trial_index, c.trial_index);
     EXPECT_EQ(a.attempt, c.attempt);
     EXPECT_EQ(a.k, c.k);
-    EXPECT_EQ(a.t_s, c.t_s);
-    EXPECT_EQ(a.cls, c.cls);
-    EXPECT_EQ(a.rho, c.rho);
-    EXPECT_EQ(a.alpha, c.alpha);
-    EXPECT_EQ(a.d, c.d);
-    EXPECT_EQ(a.speed_px_s, c.speed_px_s);
-    EXPECT_EQ(a.velocity_px_s(), c.velocity_px_s());
-    EXPECT_EQ(a.cursor_px(), c.cursor_px());
-    EXPECT_EQ(a.target_px(), c.target_px());
-    EXPECT_EQ(a.tcp_mm(), c.tcp_mm());  // bit for bit: the arm too
-    EXPECT_EQ(a.projected_mm(), c.projected_mm());
-    EXPECT_EQ(a.tracking_error_mm, c.tracking_error_mm);
+    // Every column a step has, bit for bit: the decoder, the velocity law and the arm too.
+    for (const core::StepField& f : core::step_fields()) {
+      if (f.integer) EXPECT_EQ(a.*f.integer, c.*f.integer) << f.name;
+      else if (f.real) EXPECT_EQ(a.*f.real, c.*f.real) << f.name;
+      else EXPECT_EQ(a.*f.values, c.*f.values) << f.name;
+    }
   }
 }
 
@@ -294,9 +309,8 @@ TEST(TaskSession, StopFromAnotherThread_AbortsTheTrial_ArmAtRest) {
   Built b = build(cfg, rec);
   b.runner->start();
   // Mid-trial: wait (wall time) until the loop thread has taken a few steps of the first trial.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (b.runner->counts().steps < 12 && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  wait_until([&] { return b.runner->counts().steps >= 12; }, std::chrono::steady_clock::now() + std::chrono::seconds(20),
+             std::chrono::microseconds(200));
   b.runner->stop();
   b.runner->join();
   EXPECT_EQ(b.runner->state(), SessionState::stopped);
@@ -318,10 +332,7 @@ TEST(TaskSession, StopFromAnotherThread_AbortsTheTrial_ArmAtRest) {
 }
 
 TEST(TaskSession, StalledSource_AlertsStopsTheArmPauses_ThenResumes) {
-  SessionConfig cfg;
-  cfg.trials = {{{900.0, 120.0}}};  // far from the centre: the arm is moving when the data stops
-  cfg.task.max_attempts = 1;
-  cfg.task.single_timeout_s = 12.0;
+  SessionConfig cfg = one_far_trial(12.0);  // the arm is moving when the data stops
   Recorder rec;
   rec.keep_arm = true;
   const double stall_from = 6.0, stall_to = 9.0;  // clock time
@@ -353,10 +364,7 @@ TEST(TaskSession, StalledSource_AlertsStopsTheArmPauses_ThenResumes) {
 }
 
 TEST(TaskSession, NanSource_StepsSkippedWithAlerts_NoMotion) {
-  SessionConfig cfg;
-  cfg.trials = {{{900.0, 120.0}}};
-  cfg.task.max_attempts = 1;
-  cfg.task.single_timeout_s = 10.0;
+  SessionConfig cfg = one_far_trial(10.0);
   Recorder rec;
   rec.keep_arm = true;
   const double nan_from = 5.0;
@@ -414,15 +422,12 @@ TEST(TaskSession, Realtime_StepsAreHalfASecondApart) {
   Recorder rec;
   Built b = build(cfg, rec, std::make_shared<eeg::SteadyClock>());
   b.runner->start();
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  for (;;) {
-    {
-      std::lock_guard l(rec.mu);
-      if (rec.step_wall_s.size() >= 6) break;
-    }
-    ASSERT_LT(std::chrono::steady_clock::now(), deadline);
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  ASSERT_TRUE(wait_until(
+      [&] {
+        std::lock_guard l(rec.mu);
+        return rec.step_wall_s.size() >= 6;
+      },
+      std::chrono::steady_clock::now() + std::chrono::seconds(10), std::chrono::milliseconds(5)));
   b.runner->stop();
   b.runner->join();
   EXPECT_EQ(b.runner->state(), SessionState::stopped);
@@ -441,24 +446,18 @@ TEST(TaskSession, Realtime_StepsAreHalfASecondApart) {
 
 
 TEST(TaskSession, PauseFromAnotherThread_ArmStillAndTrialTimeFrozen) {
-  SessionConfig cfg;
-  cfg.trials = {{{900.0, 120.0}}};
-  cfg.task.max_attempts = 1;
-  cfg.task.single_timeout_s = 12.0;
+  SessionConfig cfg = one_far_trial(12.0);
   Recorder rec;
   rec.keep_arm = true;
   Built b = build(cfg, rec);
   b.runner->start();
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (b.runner->counts().steps < 6 && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  wait_until([&] { return b.runner->counts().steps >= 6; }, deadline);
   b.runner->pause();
-  while (b.runner->state() != SessionState::paused && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  wait_until([&] { return b.runner->state() == SessionState::paused; }, deadline);
   const double paused_at = b.clock->now_s();
   // Let simulated time run on (the loop keeps ticking, the EEG keeps being drained).
-  while (b.clock->now_s() < paused_at + 5.0 && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  wait_until([&] { return b.clock->now_s() >= paused_at + 5.0; }, deadline);
   const int steps_in_pause = b.runner->counts().steps;
   const double resumed_at = b.clock->now_s();
   b.runner->resume();

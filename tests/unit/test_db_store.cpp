@@ -127,16 +127,9 @@ TEST_P(StoreTest, Migration4_KeepsEveryRecordingAndTheCalibrationsLinksToThem) {
     auto old = Store::open(f, o);
     ASSERT_EQ(old->schema_version(), 3);
     const auto subj = old->insert_subject("V3", "");
-    Recording r;
-    r.subject_id = subj.id;
-    r.origin = "calibration";
-    r.format = "reach-f32";
-    r.path = "recordings/calibration-1.json";
-    r.bytes = 1234;
-    r.sha256_hex = std::string(64, 'a');
-    r.srate_hz = 512;
-    r.n_channels = 9;
-    r.n_samples = 100;
+    const Recording r{.subject_id = subj.id, .origin = "calibration", .format = "reach-f32",
+                      .path = "recordings/calibration-1.json", .bytes = 1234, .sha256_hex = std::string(64, 'a'),
+                      .srate_hz = 512, .n_channels = 9, .n_samples = 100};
     rec_id = old->insert_recording(r).id;
     cal_id = old->insert_calibration(subj.id, json::object()).id;
     old->finish_calibration(cal_id, "done", json::object(), std::nullopt, rec_id, nullptr);
@@ -250,11 +243,7 @@ TEST_P(StoreTest, DeleteSubject_RemovesEverythingThatBelongsToIt) {
   const auto a = store->insert_subject("A", "");
   const auto b = store->insert_subject("B", "");
   for (const auto& s : {a, b}) {
-    Recording r;
-    r.subject_id = s.id;
-    r.origin = "calibration";
-    r.format = "reach-f32";
-    r.path = "rec/x.f32";
+    const Recording r{.subject_id = s.id, .origin = "calibration", .format = "reach-f32", .path = "rec/x.f32"};
     const auto rec = store->insert_recording(r);
     const auto cal = store->insert_calibration(s.id, json::object());
     const auto m = store->insert_model(s.id, cal.id, json{{"w", 1}}, true);
@@ -305,17 +294,9 @@ TEST_P(StoreTest, Token_InsertListRevoke) {
 // --- recordings -------------------------------------------------------------------------------
 TEST_P(StoreTest, Recording_InsertGetList) {
   const auto s = store->insert_subject("S01", "");
-  Recording r;
-  r.subject_id = s.id;
-  r.origin = "upload";
-  r.format = "gdf";
-  r.path = "uploads/a.gdf";
-  r.bytes = 123456789012;
-  r.sha256_hex = "ab12";
-  r.srate_hz = 256.0;
-  r.n_channels = 8;
-  r.n_samples = 76800;
-  r.meta = json{{"file_name", "a.gdf"}, {"channels", {"O1", "Oz"}}};
+  Recording r{.subject_id = s.id, .origin = "upload", .format = "gdf", .path = "uploads/a.gdf", .bytes = 123456789012,
+              .sha256_hex = "ab12", .srate_hz = 256.0, .n_channels = 8, .n_samples = 76800,
+              .meta = json{{"file_name", "a.gdf"}, {"channels", {"O1", "Oz"}}}};
   const auto got = store->insert_recording(r);
   EXPECT_GT(got.id, 0);
   EXPECT_FALSE(got.created_utc.empty());

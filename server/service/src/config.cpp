@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 
 #include "reach/core/errors.hpp"
+#include "reach/db/store.hpp"
 
 extern char** environ;
 
@@ -262,7 +263,7 @@ std::string apply_flags(ServeConfig& c, const std::vector<std::string>& args, bo
 
 std::string ServeConfig::var_dir() const {
   if (!var.empty()) return var;
-  if (db.rfind("postgresql://", 0) == 0 || db.rfind("postgres://", 0) == 0) return "var";  // no directory of its own
+  if (db::is_postgresql_target(db)) return "var";  // a database server: no directory of its own
   const auto parent = std::filesystem::path(db).parent_path();
   return parent.empty() ? std::string(".") : parent.string();
 }

@@ -51,20 +51,19 @@ double Histogram::quantile(double q) const {
 }
 
 std::atomic<std::int64_t>& Metrics::counter(const std::string& name, const std::string& help) {
-  std::lock_guard lock(mutex_);
-  Entry& e = entries_[name];
-  if (!e.value) e.value = std::make_unique<std::atomic<std::int64_t>>(0);
-  e.help = help;
-  e.type = "counter";
-  return *e.value;
+  return atomic_entry(name, help, "counter");
 }
 
 std::atomic<std::int64_t>& Metrics::gauge(const std::string& name, const std::string& help) {
+  return atomic_entry(name, help, "gauge");
+}
+
+std::atomic<std::int64_t>& Metrics::atomic_entry(const std::string& name, const std::string& help, const char* type) {
   std::lock_guard lock(mutex_);
   Entry& e = entries_[name];
   if (!e.value) e.value = std::make_unique<std::atomic<std::int64_t>>(0);
   e.help = help;
-  e.type = "gauge";
+  e.type = type;
   return *e.value;
 }
 

@@ -124,6 +124,10 @@ Path path(const std::vector<const StepRow*>& rows, const svg::Axes& a, double co
   return p;
 }
 
+void draw(svg::Canvas& c, const Path& p, const std::string& colour, double width, const std::string& dash = "") {
+  c.polyline(p.x, p.y, colour, width, dash);
+}
+
 svg::Canvas fig7(const Shown& sh) {
   svg::Canvas c(980, 420);
   svg::Axes scr{60, 50, 530, 310, 0, 1060, 0, 620, true};
@@ -155,11 +159,9 @@ svg::Canvas fig7(const Shown& sh) {
     Path cursor = path(rows, scr, &core::Step::cursor_x_px, &core::Step::cursor_y_px);
     cursor.x.insert(cursor.x.begin(), scr.px(530));  // from the centre, where every trial starts
     cursor.y.insert(cursor.y.begin(), scr.py(310));
-    const Path tcp = path(rows, rob, &core::Step::tcp_y_mm, &core::Step::tcp_x_mm);
-    const Path board = path(rows, rob, &core::Step::projected_y_mm, &core::Step::projected_x_mm);
-    c.polyline(cursor.x, cursor.y, svg::method_colour(j), 2);
-    c.polyline(tcp.x, tcp.y, svg::method_colour(j), 2);
-    c.polyline(board.x, board.y, svg::method_colour(j), 1, "4,3");
+    draw(c, cursor, svg::method_colour(j), 2);
+    draw(c, path(rows, rob, &core::Step::tcp_y_mm, &core::Step::tcp_x_mm), svg::method_colour(j), 2);
+    draw(c, path(rows, rob, &core::Step::projected_y_mm, &core::Step::projected_x_mm), svg::method_colour(j), 1, "4,3");
   }
   legend(c, 60, 405);
   return c;
@@ -185,12 +187,9 @@ svg::Canvas fig8(const Shown& sh, double v_cons) {
   }
   for (int j = 0; j < 3; ++j) {
     const auto& rows = sh.per_method[j];
-    const Path speed = path(rows, sp, &core::Step::t_s, &core::Step::speed_px_s);
-    const Path vx = path(rows, ve, &core::Step::t_s, &core::Step::vx_px_s);
-    const Path vy = path(rows, ve, &core::Step::t_s, &core::Step::vy_px_s);
-    c.polyline(speed.x, speed.y, svg::method_colour(j), 1.5);
-    c.polyline(vx.x, vx.y, svg::method_colour(j), 1.5);
-    c.polyline(vy.x, vy.y, svg::method_colour(j), 1.2, "4,3");
+    draw(c, path(rows, sp, &core::Step::t_s, &core::Step::speed_px_s), svg::method_colour(j), 1.5);
+    draw(c, path(rows, ve, &core::Step::t_s, &core::Step::vx_px_s), svg::method_colour(j), 1.5);
+    draw(c, path(rows, ve, &core::Step::t_s, &core::Step::vy_px_s), svg::method_colour(j), 1.2, "4,3");
   }
   legend(c, 60, 385);
   return c;

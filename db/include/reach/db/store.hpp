@@ -16,6 +16,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -42,6 +43,8 @@ std::string utc_now();  // ISO-8601 with milliseconds, "Z"
 // The target as it may be logged: a PostgreSQL URI without its password (user:***@host, and
 // a password= parameter as ***); a file path unchanged.
 std::string redacted_target(const std::string& target);
+// True for a PostgreSQL URI (postgresql:// or postgres://); anything else is a SQLite file path.
+bool is_postgresql_target(std::string_view target);
 
 // A page of a list: items after the cursor, and the cursor of the next page (nullopt: last).
 template <class T>

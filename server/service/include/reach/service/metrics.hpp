@@ -52,6 +52,8 @@ private:
     std::unique_ptr<Histogram> histogram;
     std::function<double()> fn;
   };
+  // The counter or gauge `name` (created at 0 on first use), typed and described for render().
+  std::atomic<std::int64_t>& atomic_entry(const std::string& name, const std::string& help, const char* type);
   mutable std::mutex mutex_;
   std::map<std::string, Entry> entries_;
 };
