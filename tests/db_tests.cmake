@@ -34,3 +34,8 @@ foreach(t IN LISTS test_db_store_TESTS test_db_writer_TESTS)
 endforeach()
 ")
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${pg_props})
+# `reach export --bids` of a store a real `reach serve` made on that server (--db URL --var DIR).
+add_test(NAME export.bids_from_postgresql
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/export_bids.py $<TARGET_FILE:reach> --postgresql)
+set_tests_properties(export.bids_from_postgresql PROPERTIES LABELS "integration" TIMEOUT 600
+                     FIXTURES_REQUIRED db_postgresql ENVIRONMENT REACH_TEST_PG_STATE=${REACH_PG_TEST_STATE})

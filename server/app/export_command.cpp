@@ -2,7 +2,7 @@
 // BDF+), one kept recording or a BIDS-EEG folder of everything a store holds.
 //
 //   reach export --recording PATH.json --format gdf|edf|bdf --out FILE [--subject CODE]
-//   reach export --bids DIR --db PATH [--subject CODE] [--format edf|bdf]
+//   reach export --bids DIR --db PATH|URL [--var DIR] [--subject CODE] [--format edf|bdf]
 //
 // BIDS (1.8.0, EEG): sub-<label>/eeg/sub-<label>_task-<task>_run-<n>_eeg.edf (or .bdf) with its
 // _events.tsv (onset and duration in s, trial_type = the marker's label or n/a, value = its
@@ -15,7 +15,8 @@
 // - Tasks: "calibration" for the server's calibration recordings and for uploads a calibration
 //   was trained from; "reaching" for the others (sessions' recordings, other uploads). Runs are
 //   numbered 1, 2, ... per subject and task in recording id order.
-// - Recording files are under the database's directory (the service's var directory): the
+// - Recording files are under the service's var directory: --var, or as `reach serve` has it
+//   by default, the SQLite file's directory or ./var for a PostgreSQL URL. The
 //   server's own (reach-f32) through eeg::load_raw, gdf/edf/bdf uploads through eeg::read_biosig (their samples are taken as
 //   µV, as the service does). Skipped with a line on stderr: .mat uploads (epochs, not a
 //   continuous recording) and recordings still being written (meta.status "recording").
@@ -56,7 +57,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct ExportArgs {
-  std::string recording, bids, db, out, subject;
+  std::string recording, bids, db, var, out, subject;
   std::string format;
 };
 
@@ -130,7 +131,8 @@ int export_bids(const ExportArgs& a) {
   if (fmt_name == "gdf") throw UsageError("--format", "'gdf' with --bids", "edf | bdf (BIDS-EEG holds no GDF)");
   const eeg::EegFileFormat format = eeg::eeg_file_format_from(fmt_name);
   const auto store = db::Store::open_read_only(a.db);
-  fs::path var = fs::path(a.db).parent_path();
+  fs::path var = a.var;
+  if (var.empty()) var = db::is_postgresql_target(a.db) ? fs::path("var") : fs::path(a.db).parent_path();
   if (var.empty()) var = ".";
   const fs::path root = a.bids;
 
@@ -247,7 +249,10 @@ Runner add_export_command(CLI::App& app) {
   auto* rec = cmd->add_option("--recording", args->recording, "A kept recording (PATH.json, as reach calibrate --recording-out writes)");
   auto* out = cmd->add_option("--out", args->out, "The file to write (with --recording)");
   auto* bids = cmd->add_option("--bids", args->bids, "Write a BIDS-EEG folder here of every recording of --db");
-  auto* db = cmd->add_option("--db", args->db, "The store to export (with --bids); its files are under its directory");
+  auto* db = cmd->add_option("--db", args->db, "The store to export (with --bids): a SQLite file or a postgresql:// URL");
+  auto* var = cmd->add_option("--var", args->var,
+                              "The server's var directory, where the recording files are (default: the SQLite "
+                              "file's directory; ./var for a PostgreSQL URL)");
   cmd->add_option("--format", args->format, "gdf | edf | bdf (--recording); edf (default) | bdf (--bids)")
       ->check(CLI::IsMember({"gdf", "edf", "bdf"}));
   cmd->add_option("--subject", args->subject,
@@ -255,6 +260,7 @@ Runner add_export_command(CLI::App& app) {
   rec->excludes(bids);
   out->excludes(bids);
   db->excludes(rec);
+  var->excludes(rec);
   return [args] { return run(*args); };
 }
 

@@ -3,8 +3,11 @@ subject "S-01", an EDF and a .mat uploaded for subject "P2"), stopped, then expo
 BIDS-EEG folder. Every file path passes Debian's python3-bids-validator (is_bids); MNE reads the
 EDF of the calibration with its markers at the samples of the kept recording; the sidecars say
 what the files hold; the .mat is skipped with a line on stderr; --subject exports one subject.
+With --postgresql the store is a database on the PostgreSQL server of the tests' fixture
+(tests/support/pg_test_server.sh, its state file in REACH_TEST_PG_STATE), and the export finds
+the recording files through --var.
 
-usage: export_bids.py REACH"""
+usage: export_bids.py REACH [--postgresql]"""
 import csv
 import json
 import os
@@ -38,11 +41,45 @@ def bids_paths(root):
 
 
 def main(reach):
-    with scratch_dir("reach-export-bids-") as tmp, Server(reach) as srv:
-        export(reach, srv, tmp)
+    if "--postgresql" not in sys.argv[2:]:
+        with scratch_dir("reach-export-bids-") as tmp, Server(reach) as srv:
+            export(reach, srv, tmp, ["--db", srv.db])
+        return
+    url = fresh_postgresql_database()
+    with scratch_dir("reach-export-bids-") as tmp:
+        srv = Server(reach, var_dir=os.path.join(tmp, "var"), extra_args=["--var", os.path.join(tmp, "var")])
+        os.makedirs(srv.var)
+        srv.db = url
+        with srv:
+            export(reach, srv, tmp, ["--db", url, "--var", srv.var])
+        # Without --var the files are looked for under ./var, as reach serve keeps them by default.
+        elsewhere = os.path.join(tmp, "elsewhere")
+        os.makedirs(elsewhere)
+        r = subprocess.run([reach, "export", "--bids", os.path.join(tmp, "no-var"), "--db", url],
+                           capture_output=True, text=True, cwd=elsewhere)
+        check(r.returncode != 0 and "calibration-" in r.stderr, "export without --var: %d %r" % (
+            r.returncode, r.stderr))
 
 
-def export(reach, srv, tmp):
+def fresh_postgresql_database():
+    """A new, empty database on the fixture's server: its URL."""
+    state = os.environ.get("REACH_TEST_PG_STATE", "")
+    check(state and os.path.exists(state), "no PostgreSQL server: REACH_TEST_PG_STATE=%r (the fixture "
+          "db.postgresql_server_start starts one)" % state)
+    with open(state) as f:
+        fields = dict(line.rstrip("\n").split("=", 1) for line in f if "=" in line)
+    check("url" in fields, "the PostgreSQL fixture did not start: %s" % fields.get("error", fields))
+    url = fields["url"]
+    name = "reach_export_%d" % os.getpid()
+    r = subprocess.run(["psql", url, "-v", "ON_ERROR_STOP=1", "-q", "-c", "CREATE DATABASE %s" % name],
+                       capture_output=True, text=True)
+    check(r.returncode == 0, "CREATE DATABASE %s: %s" % (name, r.stderr))
+    slash = url.index("/", url.index("://") + 3)
+    q = url.find("?", slash)
+    return url[:slash + 1] + name + ("" if q < 0 else url[q:])
+
+
+def export(reach, srv, tmp, store):
     tok = srv.admin
     s1 = srv.create_subject(tok, "S-01")["id"]
     s2 = srv.create_subject(tok, "P2")["id"]
@@ -63,7 +100,7 @@ def export(reach, srv, tmp):
     check(srv.stop() == 0, "reach serve did not stop cleanly")
 
     root = os.path.join(tmp, "bids")
-    r = subprocess.run([reach, "export", "--bids", root, "--db", srv.db], capture_output=True, text=True)
+    r = subprocess.run([reach, "export", "--bids", root] + store, capture_output=True, text=True)
     print(r.stdout.strip())
     check(r.returncode == 0, "reach export --bids exited %d: %s" % (r.returncode, r.stderr))
     check("skipped recording" in r.stderr and ".mat" in r.stderr, "no skip line for the .mat: %r" % r.stderr)
@@ -122,12 +159,12 @@ def export(reach, srv, tmp):
 
     # --subject: that subject only.
     one = os.path.join(tmp, "bids-p2")
-    r = subprocess.run([reach, "export", "--bids", one, "--db", srv.db, "--subject", "P2", "--format", "bdf"],
+    r = subprocess.run([reach, "export", "--bids", one] + store + ["--subject", "P2", "--format", "bdf"],
                        capture_output=True, text=True)
     check(r.returncode == 0 and bids_paths(one) == sorted(["/dataset_description.json", "/participants.tsv"] + [
         up_base + s for s in ("_channels.tsv", "_eeg.bdf", "_eeg.json", "_events.tsv")]),
         "--subject P2 --format bdf: %s %s" % (r.stderr, bids_paths(one)))
-    r = subprocess.run([reach, "export", "--bids", one, "--db", srv.db, "--subject", "nobody"], capture_output=True, text=True)
+    r = subprocess.run([reach, "export", "--bids", one] + store + ["--subject", "nobody"], capture_output=True, text=True)
     check(r.returncode == 2 and "--subject" in r.stderr, "an unknown --subject: %d %r" % (r.returncode, r.stderr))
 
 
