@@ -46,6 +46,7 @@
 #include "reach/eeg/biosig_reader.hpp"
 #include "reach/eeg/biosig_writer.hpp"
 #include "reach/eeg/raw_recording.hpp"
+#include "reach/service/config.hpp"
 
 #ifndef REACH_VERSION
 #define REACH_VERSION "0.0.0"
@@ -131,9 +132,7 @@ int export_bids(const ExportArgs& a) {
   if (fmt_name == "gdf") throw UsageError("--format", "'gdf' with --bids", "edf | bdf (BIDS-EEG holds no GDF)");
   const eeg::EegFileFormat format = eeg::eeg_file_format_from(fmt_name);
   const auto store = db::Store::open_read_only(a.db);
-  fs::path var = a.var;
-  if (var.empty()) var = db::is_postgresql_target(a.db) ? fs::path("var") : fs::path(a.db).parent_path();
-  if (var.empty()) var = ".";
+  const fs::path var = service::ServeConfig::var_dir_for(a.db, a.var);
   const fs::path root = a.bids;
 
   const auto subjects = all_pages<db::Subject>([&](const db::PageRequest& r) { return store->subjects(r); });

@@ -261,7 +261,7 @@ std::string apply_flags(ServeConfig& c, const std::vector<std::string>& args, bo
 
 }  // namespace
 
-std::string ServeConfig::var_dir() const {
+std::string ServeConfig::var_dir_for(const std::string& db, const std::string& var) {
   if (!var.empty()) return var;
   if (db::is_postgresql_target(db)) return "var";  // a database server: no directory of its own
   const auto parent = std::filesystem::path(db).parent_path();

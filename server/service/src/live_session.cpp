@@ -71,9 +71,7 @@ void LiveSession::on_state_change(task::SessionState state, const std::string& r
   if (state == task::SessionState::failed) error = {{"code", "session.failed"}, {"message", reason}};
   // An ended session's recording is complete before the session is seen ended, so that whoever
   // reads the session's state finds its recording whole.
-  const bool ended = state != task::SessionState::running && state != task::SessionState::paused &&
-                     state != task::SessionState::created;
-  if (ended) {
+  if (!is_live(state)) {
     mark(marker::kSessionEnded, "session " + s + ": " + reason);
     if (recording_) recording_->finish({{"ended", s}});
   }

@@ -38,8 +38,8 @@ public:
   std::int64_t subject_id() const { return rec_.subject_id; }
   task::SessionRunner& runner() { return *runner_; }
   bool started() const { return started_.load(); }
-  bool live() const {
-    const auto s = runner_->state();
+  bool live() const { return is_live(runner_->state()); }
+  static bool is_live(task::SessionState s) {
     return s == task::SessionState::created || s == task::SessionState::running || s == task::SessionState::paused;
   }
   bool realtime() const { return !fast_; }

@@ -37,7 +37,11 @@ struct ServeConfig {
   std::vector<std::string> allowed_devices;  // eegdev plugins sessions may open (empty: none)
   double max_recordings_gib = 50.0;       // disk the kept recordings may use; reached: nothing new starts (0: no cap)
 
-  std::string var_dir() const;            // var, or the database file's directory, or "var" for a URL
+  std::string var_dir() const { return var_dir_for(db, var); }
+
+  // Where a server on store `db` keeps its files: `var` when given, else the SQLite file's
+  // directory, or "var" for a database server (a URL). reach export finds them the same way.
+  static std::string var_dir_for(const std::string& db, const std::string& var);
 };
 
 struct ConfigKey {
