@@ -29,8 +29,24 @@ after(async () => {
 
 const live = (page) => page.evaluate(() => {
   const L = window.__reachLive;
-  return L ? { states: L.states, steps: L.steps, arms: L.arms, cursor: L.cursor, q: L.q, state: L.state, link: L.link, reconnects: L.reconnects, errors: L.errors } : null;
+  return L ? { states: L.states, steps: L.steps, arms: L.arms, cursor: L.cursor, phase: L.phase, q: L.q, state: L.state, link: L.link, reconnects: L.reconnects, errors: L.errors } : null;
 });
+
+// Two probes ms apart that both fall inside a trial: the cursor stands still during the rest
+// between trials (3 s or more) and after the last one, so a window that touches a rest says
+// nothing about whether the cursor moves. Both ends in "moving" and the window shorter than a
+// rest means one trial.
+async function trialWindow(page, ms, deadlineMs = 30000) {
+  const end = Date.now() + deadlineMs;
+  while (Date.now() < end) {
+    await page.waitForFunction(() => window.__reachLive?.phase === "moving", null, { timeout: Math.max(1, end - Date.now()) });
+    const a = await live(page);
+    await sleep(ms);
+    const b = await live(page);
+    if (a.phase === "moving" && b.phase === "moving") return [a, b];
+  }
+  throw new Error(`no ${ms} ms window inside one trial within ${deadlineMs} ms`);
+}
 
 test("console, calibration, live session, supervisor, stimulus screen, results", { timeout: 240000 }, async (t) => {
   const operatorCtx = await browser.newContext({ viewport: { width: 1500, height: 1000 }, acceptDownloads: true });
@@ -98,13 +114,11 @@ test("console, calibration, live session, supervisor, stimulus screen, results",
     sessionId = Number(await page.getAttribute("[data-testid=live-view]", "data-session"));
     assert.ok(sessionId > 0);
     await page.waitForFunction(() => (window.__reachLive?.states ?? 0) > 5 && (window.__reachLive?.arms ?? 0) > 5, null, { timeout: 20000 });
-    const a = await live(page);
-    await sleep(3000);
-    const b = await live(page);
+    const [a, b] = await trialWindow(page, 2500);
     assert.equal(b.state, "running");
     assert.ok(b.states > a.states + 30, `state messages ${a.states} -> ${b.states}`);
     const moved = Math.hypot(b.cursor[0] - a.cursor[0], b.cursor[1] - a.cursor[1]);
-    assert.ok(moved > 5, `cursor moved ${moved.toFixed(1)} px in 3 s`);
+    assert.ok(moved > 5, `cursor moved ${moved.toFixed(1)} px in 2.5 s`);
     assert.ok(b.steps >= 2, `${b.steps} steps`);
     assert.ok(b.arms > a.arms + 30, `arm messages ${a.arms} -> ${b.arms}`);
     const dq = Math.max(...b.q.map((q, i) => Math.abs(q - a.q[i])));
@@ -139,9 +153,7 @@ test("console, calibration, live session, supervisor, stimulus screen, results",
     await sup.click(`[data-testid=watch-session][data-session="${sessionId}"]`);
     await sup.waitForFunction(() => (window.__reachLive?.states ?? 0) > 5, null, { timeout: 15000 });
     assert.equal(Number(await sup.getAttribute("[data-testid=live-view]", "data-session")), sessionId);
-    const a = await live(sup);
-    await sleep(2000);
-    const b = await live(sup);
+    const [a, b] = await trialWindow(sup, 2000);
     assert.equal(b.state, "running");
     assert.ok(Math.hypot(b.cursor[0] - a.cursor[0], b.cursor[1] - a.cursor[1]) > 2, "the supervisor's cursor moves");
     assert.ok(b.arms > a.arms, "the supervisor's arm updates");

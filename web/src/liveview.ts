@@ -24,7 +24,7 @@ export interface LiveViewOptions {
 
 declare global {
   interface Window {
-    __reachLive?: { states: number; steps: number; arms: number; cursor: Vec2 | null; q: number[] | null; state: SessionState | null; link: LinkStatus; reconnects: number; errors: string[]; kick: () => void };
+    __reachLive?: { states: number; steps: number; arms: number; cursor: Vec2 | null; phase: StateMsg["phase"] | null; q: number[] | null; state: SessionState | null; link: LinkStatus; reconnects: number; errors: string[]; kick: () => void };
   }
 }
 
@@ -111,7 +111,7 @@ export class LiveView {
       ),
     );
 
-    this.probe = { states: 0, steps: 0, arms: 0, cursor: null, q: null, state: null, link: "connecting", reconnects: 0, errors: [], kick: () => this.socket.kick() };
+    this.probe = { states: 0, steps: 0, arms: 0, cursor: null, phase: null, q: null, state: null, link: "connecting", reconnects: 0, errors: [], kick: () => this.socket.kick() };
     window.__reachLive = this.probe;
     this.socket = new LiveSocket(`/ws/sessions/${sessionId}`, token, {
       onMessage: (m) => this.onMessage(m),
@@ -218,6 +218,7 @@ export class LiveView {
         this.state = m;
         this.probe.states++;
         this.probe.cursor = m.cursor;
+        this.probe.phase = m.phase;
         this.setSessionState(m.session_state);
         this.arm.setCursor(m.cursor, this.hello?.cursor_radius_px ?? 15);
         this.arm.setTarget(m.target, this.hello?.target_radius_px ?? 25);
