@@ -27,6 +27,7 @@ add_library(reach_db
   src/postgresql.cpp
   src/migrations.cpp
   src/store_open.cpp
+  src/store_servers.cpp
   src/store_subjects.cpp
   src/store_recordings.cpp
   src/store_calibrations.cpp

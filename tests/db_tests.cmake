@@ -1,4 +1,5 @@
-# The store (db/) on both engines: migrations, every repository call, crash recovery, and the
+# The store (db/) on both engines: migrations, every repository call, crash recovery, several
+# servers on one database (heartbeats, owners, a silent server's work recovered once), and the
 # step writer thread (batching, a locked or read-only database, shutdown). SQLite on real files
 # under /tmp; PostgreSQL on a real server that the fixture db.postgresql_server_start starts
 # from Debian's postgresql package (tests/support/pg_test_server.sh: initdb into /tmp, Unix
@@ -7,7 +8,7 @@
 find_package(SQLite3 REQUIRED)  # the tests open a second connection to lock or age the file
 find_package(PostgreSQL REQUIRED)
 reach_test(test_db_store
-  SOURCES unit/test_db_store.cpp unit/test_db_store_runs.cpp support/pg_test_db.cpp
+  SOURCES unit/test_db_store.cpp unit/test_db_store_runs.cpp unit/test_db_servers.cpp support/pg_test_db.cpp
   LIBS reach_db SQLite::SQLite3 PostgreSQL::PostgreSQL
   LABELS unit)
 reach_test(test_db_writer

@@ -10,18 +10,21 @@ const Columns<Calibration> calibration_columns = {
     {"request", &Calibration::request}, {"progress", &Calibration::progress},
     {"report", &Calibration::report}, {"model_id", &Calibration::model_id},
     {"recording_id", &Calibration::recording_id}, {"error", &Calibration::error},
-    {"created_utc", &Calibration::created_utc}, {"finished_utc", &Calibration::finished_utc}};
+    {"created_utc", &Calibration::created_utc}, {"finished_utc", &Calibration::finished_utc},
+    {"owner", &Calibration::owner}};
 
 const Columns<Experiment> experiment_columns = {
     {"id", &Experiment::id}, {"status", &Experiment::status}, {"request", &Experiment::request},
     {"progress", &Experiment::progress}, {"summary", &Experiment::summary}, {"error", &Experiment::error},
-    {"created_utc", &Experiment::created_utc}, {"finished_utc", &Experiment::finished_utc}};
+    {"created_utc", &Experiment::created_utc}, {"finished_utc", &Experiment::finished_utc},
+    {"owner", &Experiment::owner}};
 
-// A new job row: running, its request, no progress yet.
-template <class Job> Job new_job(const nlohmann::json& request) {
+// A new job row: running, its request, no progress yet, owned by the server that runs it.
+template <class Job> Job new_job(const nlohmann::json& request, std::optional<std::string> owner) {
   Job j;
   j.request = detail::or_object(request);
   j.created_utc = utc_now();
+  j.owner = std::move(owner);
   return j;
 }
 
@@ -39,7 +42,7 @@ void Store::Impl::update_progress(const char* table, const char* what, std::int6
 // --- calibrations -----------------------------------------------------------------------------
 Calibration Store::insert_calibration(std::int64_t subject_id, const nlohmann::json& request) {
   return impl_->write("insert_calibration", [&] {
-    auto c = new_job<Calibration>(request);
+    auto c = new_job<Calibration>(request, impl_->owner());
     c.subject_id = subject_id;
     return impl_->insert("calibrations", calibration_columns, c, "insert_calibration");
   });
@@ -74,7 +77,7 @@ void Store::finish_calibration(std::int64_t id, const std::string& status, const
 // --- experiments ------------------------------------------------------------------------------
 Experiment Store::insert_experiment(const nlohmann::json& request) {
   return impl_->write("insert_experiment", [&] {
-    return impl_->insert("experiments", experiment_columns, new_job<Experiment>(request), "insert_experiment");
+    return impl_->insert("experiments", experiment_columns, new_job<Experiment>(request, impl_->owner()), "insert_experiment");
   });
 }
 

@@ -100,6 +100,9 @@ template <class T> std::string select_sql(const Columns<T>& cols, std::string_vi
   return "SELECT " + column_list(cols) + " FROM " + std::string(table) + " " + std::string(rest);
 }
 
+// ISO-8601 UTC with milliseconds, as utc_now() writes it: such strings sort as their times.
+std::string utc_text(std::chrono::system_clock::time_point when);
+
 // Bad enum values are the caller's: reach::InvalidArgument naming the parameter.
 void require_one_of(std::string_view param, const std::string& v, std::initializer_list<const char*> allowed);
 void check_page(const PageRequest& p);
@@ -123,6 +126,9 @@ struct Store::Impl {
   std::mutex mu;  // one connection, one user at a time
   OpenReport report;
   std::deque<double> latencies_s;
+  std::string server_id;  // StoreOptions::server_id
+  // The owner a new session, calibration or experiment row names.
+  std::optional<std::string> owner() const { return server_id.empty() ? std::nullopt : std::optional(server_id); }
 
   // A cached statement, reset for a new use; the guard releases it again when the use ends.
   // Moving hands the use on; it is never copied, so the statement is released exactly once.
@@ -183,6 +189,27 @@ struct Store::Impl {
       tx.commit();
       return out;
     }
+  }
+  // The lock the migrations take (PostgreSQL: an advisory lock across servers; SQLite's
+  // BEGIN IMMEDIATE serialises writers anyway), held while it lives.
+  class SharedLock {
+  public:
+    explicit SharedLock(detail::Connection& c) : c_(c) { c_.lock_migrations(); }
+    ~SharedLock() { c_.unlock_migrations(); }
+    SharedLock(const SharedLock&) = delete;
+    SharedLock& operator=(const SharedLock&) = delete;
+
+  private:
+    detail::Connection& c_;
+  };
+  // write() under that lock too: for a check-then-insert that must happen once among servers.
+  template <class F> auto write_once_among_servers(std::string_view op, F&& f) {
+    std::lock_guard lk(mu);
+    SharedLock shared(*conn);
+    Tx tx(*this, op);
+    auto out = f();
+    tx.commit();
+    return out;
   }
   // f() under the mutex, outside any transaction.
   template <class F> auto read(F&& f) {
@@ -271,7 +298,13 @@ struct Store::Impl {
   void insert_steps(const std::vector<Step>& steps);
   int read_schema_version();
   void migrate(const std::string& target, const StoreOptions& o);
-  void recover();
+  // Ends what was left running by the servers `owned` selects: an SQL condition on a sessions,
+  // calibrations or experiments row's owner column, with ?9 the owner when given ("": every
+  // row). Inside the caller's transaction; err is the error the ended rows carry.
+  Recovery end_left_running(const std::string& owned, const std::optional<std::string>& owner, const nlohmann::json& err);
+  // At open: what this server (or, without a server id, any server) left running, and what no
+  // registered server owns.
+  void recover_at_open();
 };
 
 }  // namespace reach::db

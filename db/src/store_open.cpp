@@ -1,5 +1,5 @@
-// Opening a store: the connection, the migrations under their lock, the recovery of what a
-// crash left running; and what concerns the whole store (integrity, read-only, latencies).
+// Opening a store: the connection, the migrations under their lock; and what concerns the
+// whole store (integrity, read-only, latencies).
 #include <cstdio>
 #include <ctime>
 
@@ -8,10 +8,13 @@
 
 namespace reach::db {
 
-std::string utc_now() {
-  const auto now = std::chrono::system_clock::now();
-  const auto secs = std::chrono::time_point_cast<std::chrono::seconds>(now);
-  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(now - secs).count();
+std::string utc_now() { return detail::utc_text(std::chrono::system_clock::now()); }
+
+namespace detail {
+
+std::string utc_text(std::chrono::system_clock::time_point when) {
+  const auto secs = std::chrono::time_point_cast<std::chrono::seconds>(when);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(when - secs).count();
   const std::time_t t = std::chrono::system_clock::to_time_t(secs);
   std::tm tm{};
   gmtime_r(&t, &tm);
@@ -20,8 +23,6 @@ std::string utc_now() {
   std::snprintf(buf + n, sizeof buf - n, ".%03dZ", static_cast<int>(ms));
   return buf;
 }
-
-namespace detail {
 
 void require_one_of(std::string_view param, const std::string& v, std::initializer_list<const char*> allowed) {
   std::string list;
@@ -50,11 +51,7 @@ void Store::Impl::migrate(const std::string& target, const StoreOptions& o) {
   const auto migrations = detail::migrations_for(conn->dialect(), o);
   const int newest = detail::newest_version(migrations);
   const std::string where = redacted_target(target);
-  conn->lock_migrations();
-  struct Unlock {
-    detail::Connection& c;
-    ~Unlock() { c.unlock_migrations(); }
-  } unlock{*conn};
+  SharedLock lock(*conn);
   try {
     conn->exec("CREATE TABLE IF NOT EXISTS schema_version ("
                " version INTEGER PRIMARY KEY, name TEXT NOT NULL, applied_utc TEXT NOT NULL)",
@@ -92,36 +89,6 @@ void Store::Impl::migrate(const std::string& target, const StoreOptions& o) {
   latencies_s.clear();  // the migrations are not the service's write latency
 }
 
-void Store::Impl::recover() {
-  // What a crash (or kill) left running cannot be resumed: mark it, keep its data.
-  Tx tx(*this, "recover");
-  const std::string now = utc_now();
-  // Step t_s is trial time; the trial's times are session time.
-  q("UPDATE trials SET status = 'aborted', end_t_s = start_t_s + COALESCE("
-    " (SELECT t_s FROM steps WHERE steps.trial_id = trials.id ORDER BY k DESC LIMIT 1), 0)"
-    " WHERE status = 'running'",
-    "recover_trials")
-      ->run();
-  report.trials_aborted = static_cast<int>(changes());
-  const nlohmann::json err = {{"code", "server.restarted"},
-                              {"message", "the server stopped while this ran; it was ended at the restart"}};
-  q("UPDATE sessions SET state = 'aborted', ended_utc = ?1, error = COALESCE(error, ?2)"
-    " WHERE state IN ('running', 'paused') OR (state = 'created' AND started_utc IS NOT NULL)",
-    "recover_sessions")
-      ->bind(1, now).bind(2, err).run();
-  report.sessions_aborted = static_cast<int>(changes());
-  q("UPDATE calibrations SET status = 'failed', finished_utc = ?1, error = ?2 WHERE status = 'running'",
-    "recover_calibrations")
-      ->bind(1, now).bind(2, err).run();
-  report.calibrations_failed = static_cast<int>(changes());
-  q("UPDATE experiments SET status = 'failed', finished_utc = ?1, error = ?2 WHERE status = 'running'",
-    "recover_experiments")
-      ->bind(1, now).bind(2, err).run();
-  report.experiments_failed = static_cast<int>(changes());
-  tx.commit();
-  latencies_s.clear();
-}
-
 Store::Store() = default;
 Store::~Store() = default;
 
@@ -130,8 +97,9 @@ std::unique_ptr<Store> Store::open(const std::filesystem::path& target) { return
 std::unique_ptr<Store> Store::open(const std::filesystem::path& target, const StoreOptions& options) {
   std::unique_ptr<Store> s(new Store());
   s->impl_ = std::make_unique<Impl>(detail::open_connection(target.string(), options, false));
+  s->impl_->server_id = options.server_id;
   s->impl_->migrate(target.string(), options);
-  s->impl_->recover();
+  s->impl_->recover_at_open();
   return s;
 }
 

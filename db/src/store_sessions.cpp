@@ -9,7 +9,7 @@ const Columns<Session> session_columns = {
     {"id", &Session::id}, {"subject_id", &Session::subject_id}, {"model_id", &Session::model_id},
     {"state", &Session::state}, {"config", &Session::config}, {"error", &Session::error},
     {"created_utc", &Session::created_utc}, {"started_utc", &Session::started_utc},
-    {"ended_utc", &Session::ended_utc}, {"recording_id", &Session::recording_id}};
+    {"ended_utc", &Session::ended_utc}, {"recording_id", &Session::recording_id}, {"owner", &Session::owner}};
 
 // "index" is an SQL keyword, hence trial_index.
 const Columns<Trial> trial_columns = {
@@ -30,6 +30,7 @@ Session Store::insert_session(std::int64_t subject_id, std::optional<std::int64_
     s.model_id = model_id;
     s.config = detail::or_object(config);
     s.created_utc = utc_now();
+    s.owner = impl_->owner();
     return impl_->insert("sessions", session_columns, s, "insert_session");
   });
 }

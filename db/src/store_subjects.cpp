@@ -66,6 +66,19 @@ Token Store::insert_token(const std::string& role, const std::string& label, con
   });
 }
 
+std::optional<Token> Store::insert_admin_token_if_none(const std::string& label, const std::string& salt_hex,
+                                                       const std::string& hash_hex) {
+  return impl_->write_once_among_servers("insert_admin_token_if_none", [&]() -> std::optional<Token> {
+    auto u = impl_->q("SELECT COUNT(*) FROM tokens WHERE role = 'admin' AND revoked_utc IS NULL", "insert_admin_token_if_none");
+    u->step();
+    if (u->i64(0) != 0) return std::nullopt;
+    return impl_->insert(
+        "tokens", token_columns,
+        Token{.role = "admin", .label = label, .salt_hex = salt_hex, .hash_hex = hash_hex, .created_utc = utc_now(), .revoked_utc = {}},
+        "insert_admin_token_if_none");
+  });
+}
+
 std::vector<Token> Store::active_tokens() {
   return impl_->read([&] {
     return impl_->all(impl_->q(detail::select_sql(token_columns, "tokens", "WHERE revoked_utc IS NULL ORDER BY id"),

@@ -120,7 +120,7 @@ TEST_P(StoreTest, Migration4_KeepsEveryRecordingAndTheCalibrationsLinksToThem) {
   reach::testing::TempDir mig;
   copy_migrations(db.migrations_dir(), mig.path(), "0004");
   const std::string f = db.another("v3");
-  std::int64_t cal_id = 0, rec_id = 0;
+  std::int64_t cal_id = 0, rec_id = 0, subject_id = 0;
   {
     StoreOptions o;
     o.migrations_dir = mig.path();
@@ -131,9 +131,13 @@ TEST_P(StoreTest, Migration4_KeepsEveryRecordingAndTheCalibrationsLinksToThem) {
                       .path = "recordings/calibration-1.json", .bytes = 1234, .sha256_hex = std::string(64, 'a'),
                       .srate_hz = 512, .n_channels = 9, .n_samples = 100};
     rec_id = old->insert_recording(r).id;
-    cal_id = old->insert_calibration(subj.id, json::object()).id;
-    old->finish_calibration(cal_id, "done", json::object(), std::nullopt, rec_id, nullptr);
+    subject_id = subj.id;
   }
+  // The calibration row as version 3 had it (this program's insert_calibration writes newer
+  // columns).
+  db.exec_on(f, "INSERT INTO calibrations (subject_id, status, request, progress, recording_id, created_utc)"
+                " VALUES (" + std::to_string(subject_id) + ", 'done', '{}', '{}', " + std::to_string(rec_id) + ", '2026-12-01T00:00:00.000Z')");
+  cal_id = db.count_on(f, "SELECT MAX(id) FROM calibrations");
   auto now = Store::open(f);
   EXPECT_EQ(now->schema_version(), Store::newest_migration());
   ASSERT_TRUE(now->recording(rec_id));

@@ -11,6 +11,7 @@
 //
 // Ids are assigned by the database (> 0). Times are ISO-8601 UTC strings
 // ("2026-12-13T21:00:00.123Z"). JSON columns are handed out as nlohmann::json.
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -103,6 +104,7 @@ struct Calibration {
   nlohmann::json error;                                // null or {"code", "message"}
   std::string created_utc;
   std::optional<std::string> finished_utc;
+  std::optional<std::string> owner;                    // the id of the server that runs (ran) it
 };
 
 struct Model {
@@ -127,6 +129,7 @@ struct Session {
   std::string created_utc;
   std::optional<std::string> started_utc, ended_utc;
   std::optional<std::int64_t> recording_id;        // its EEG as it ran (origin "session")
+  std::optional<std::string> owner;                // the id of the server that runs (ran) it
 };
 
 struct Trial {
@@ -180,6 +183,14 @@ struct Experiment {
   nlohmann::json error;                                // null or {"code", "message"}
   std::string created_utc;
   std::optional<std::string> finished_utc;
+  std::optional<std::string> owner;                    // the id of the server that runs (ran) it
+};
+
+// A server that shares the database: its row lives while it heartbeats.
+struct Server {
+  std::string id;          // StoreOptions::server_id
+  std::string public_url;  // where browsers and clients reach it ("" if it did not say)
+  std::string started_utc, heartbeat_utc;
 };
 
 struct TrialFilter {
@@ -187,14 +198,26 @@ struct TrialFilter {
   std::optional<std::string> method, task, status;
 };
 
-// What open() found and did.
-struct OpenReport {
+// What a crashed server left running, ended: at its own restart (open) or by another server
+// once its heartbeat is too old (recover_silent_servers).
+struct Recovery {
+  int trials_aborted = 0;        // left "running", now "aborted" (steps kept)
+  int sessions_aborted = 0;      // left "running"/"paused"/"created"-and-started, now "aborted"
+  int calibrations_failed = 0;   // left "running", now "failed"
+  int experiments_failed = 0;    // the same for experiments
+};
+
+// What open() found and did; the recovery's error code is server.restarted.
+struct OpenReport : Recovery {
   int schema_version_before = 0;
   int schema_version = 0;
-  int trials_aborted = 0;        // left "running" by a crash, now "aborted"
-  int sessions_aborted = 0;      // left "running"/"paused"/"created"-and-started, now "aborted"
-  int calibrations_failed = 0;   // left "running", now "failed" (error code server.restarted)
-  int experiments_failed = 0;    // the same for experiments
+};
+
+// A silent server another one declared dead, and what of its work that ended (error code
+// server.lost).
+struct SilentServer {
+  Server server;
+  Recovery recovered;
 };
 
 // Knobs of open(). The defaults are what the service uses.
@@ -205,6 +228,11 @@ struct StoreOptions {
   // Empty: the migrations compiled into the library for the target's engine. Else the *.sql
   // files of this directory (written for that engine).
   std::filesystem::path migrations_dir;
+  // The server this store serves, when several share the database: the sessions, calibrations
+  // and experiments it inserts name it as their owner, and open() ends only what this server
+  // left running (and what no live server owns). Empty: one server owns the database, and
+  // open() ends everything left running.
+  std::string server_id;
 };
 
 class Store {
@@ -320,6 +348,28 @@ public:
   void update_experiment_progress(std::int64_t id, const nlohmann::json& progress);
   void finish_experiment(std::int64_t id, const std::string& status, const nlohmann::json& summary,
                          const nlohmann::json& error);
+
+  // Several servers. register_server writes this server's row (StoreOptions::server_id; a
+  // restart replaces it), heartbeat() its time: false when the row is gone, i.e. another
+  // server declared this one dead and ended its work. unregister_server at a clean stop.
+  // DbError("sql") without a server id.
+  void register_server(const std::string& public_url);
+  bool heartbeat();
+  void unregister_server();
+  std::vector<Server> servers();  // by id
+  std::optional<Server> server(const std::string& id);
+  // Every other server whose heartbeat is older than `silent`: its row deleted and its running
+  // trials aborted, its live sessions aborted, its running calibrations and experiments failed,
+  // all in one transaction per server. The transaction that deletes the row is the only one
+  // that goes on, so of several servers sweeping at once exactly one recovers a dead one.
+  // Heartbeats are compared by their UTC text, so the servers' clocks must agree (NTP) to well
+  // within `silent`.
+  std::vector<SilentServer> recover_silent_servers(std::chrono::milliseconds silent);
+
+  // Tokens: inserts an admin token only if there is no active one, under the lock the
+  // migrations take, so that of several servers starting at once one bootstraps it.
+  std::optional<Token> insert_admin_token_if_none(const std::string& label, const std::string& salt_hex,
+                                                  const std::string& hash_hex);
 
   // Seconds spent in the last write transactions, for /metrics (each write call records one).
   std::vector<double> take_write_latencies_s();
