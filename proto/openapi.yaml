@@ -1225,7 +1225,7 @@ components:
         application/json:
           schema: {$ref: 'schemas/error.json'}
     SessionConflict:
-      description: '`session.conflict`: the transition is not allowed from the session''s state (the message names both).'
+      description: '`session.conflict`: the transition is not allowed from the session''s state (the message names both). `session.elsewhere`: the session is live on another server sharing the database; `error.owner` names it and its public URL.'
       content:
         application/json:
           schema: {$ref: 'schemas/error.json'}

@@ -86,3 +86,6 @@ set_tests_properties(readme.numbers PROPERTIES LABELS "integration;needs_data;sl
 add_test(NAME deploy.docker_compose_config
   COMMAND docker-compose -f ${PROJECT_SOURCE_DIR}/docker-compose.yml config -q)
 set_tests_properties(deploy.docker_compose_config PROPERTIES LABELS "unit")
+add_test(NAME deploy.docker_compose_cluster
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/compose_cluster.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(deploy.docker_compose_cluster PROPERTIES LABELS "unit")

@@ -21,3 +21,8 @@ set_tests_properties(service.offline_to_service PROPERTIES COST 25)
 add_test(NAME service.recordings_models
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/service/test_recordings_models.py $<TARGET_FILE:reach>)
 set_tests_properties(service.recordings_models PROPERTIES LABELS "integration;needs_data" TIMEOUT 600)
+# Two servers, two stations, on one database of the PostgreSQL fixture (tests/db_tests.cmake).
+add_test(NAME service.two_servers
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/service/test_two_servers.py $<TARGET_FILE:reach>)
+set_tests_properties(service.two_servers PROPERTIES LABELS "integration" TIMEOUT 600 COST 30
+                     FIXTURES_REQUIRED db_postgresql ENVIRONMENT REACH_TEST_PG_STATE=${REACH_PG_TEST_STATE})

@@ -13,6 +13,7 @@ add_library(reach_service
   src/live_session.cpp
   src/calibrations.cpp
   src/service.cpp
+  src/cluster.cpp
   src/routes_accounts.cpp
   src/routes_subjects.cpp
   src/routes_recordings.cpp

@@ -18,7 +18,7 @@ import warnings
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "service"))
-from reach_service import Server, check, run, scratch_dir  # noqa: E402
+from reach_service import Server, check, fresh_postgresql_database, run, scratch_dir  # noqa: E402
 
 warnings.simplefilter("ignore")
 import mne  # noqa: E402
@@ -45,7 +45,7 @@ def main(reach):
         with scratch_dir("reach-export-bids-") as tmp, Server(reach) as srv:
             export(reach, srv, tmp, ["--db", srv.db])
         return
-    url = fresh_postgresql_database()
+    url = fresh_postgresql_database("reach_export")
     with scratch_dir("reach-export-bids-") as tmp:
         srv = Server(reach, var_dir=os.path.join(tmp, "var"), extra_args=["--var", os.path.join(tmp, "var")])
         os.makedirs(srv.var)
@@ -59,24 +59,6 @@ def main(reach):
                            capture_output=True, text=True, cwd=elsewhere)
         check(r.returncode != 0 and "calibration-" in r.stderr, "export without --var: %d %r" % (
             r.returncode, r.stderr))
-
-
-def fresh_postgresql_database():
-    """A new, empty database on the fixture's server: its URL."""
-    state = os.environ.get("REACH_TEST_PG_STATE", "")
-    check(state and os.path.exists(state), "no PostgreSQL server: REACH_TEST_PG_STATE=%r (the fixture "
-          "db.postgresql_server_start starts one)" % state)
-    with open(state) as f:
-        fields = dict(line.rstrip("\n").split("=", 1) for line in f if "=" in line)
-    check("url" in fields, "the PostgreSQL fixture did not start: %s" % fields.get("error", fields))
-    url = fields["url"]
-    name = "reach_export_%d" % os.getpid()
-    r = subprocess.run(["psql", url, "-v", "ON_ERROR_STOP=1", "-q", "-c", "CREATE DATABASE %s" % name],
-                       capture_output=True, text=True)
-    check(r.returncode == 0, "CREATE DATABASE %s: %s" % (name, r.stderr))
-    slash = url.index("/", url.index("://") + 3)
-    q = url.find("?", slash)
-    return url[:slash + 1] + name + ("" if q < 0 else url[q:])
 
 
 def export(reach, srv, tmp, store):

@@ -45,6 +45,7 @@ export interface Me {
   role: Role;
   label: string;
   token_id: Id;
+  server_id: string; // the server that answered
 }
 export interface Token {
   id: Id;
@@ -125,6 +126,7 @@ export interface Calibration {
   error: StoredError | null;
   created_utc: Utc;
   finished_utc: Utc | null;
+  owner: string | null; // the server that runs (ran) it
 }
 export interface ModelSummary {
   id: Id;
@@ -188,6 +190,9 @@ export interface Session {
   created_utc: Utc;
   started_utc: Utc | null;
   ended_utc: Utc | null;
+  recording_id: Id | null;
+  owner: string | null; // the server that runs (ran) it
+  owner_url: string | null; // where that server is reached while the session is live there
   ws: string;
   counts: SessionCounts;
 }

@@ -42,9 +42,12 @@ export async function supervisorPage(root: HTMLElement): Promise<void> {
                 h(
                   "li",
                   { class: live && Number(live.el.dataset.session) === s.id ? "card active" : "card" },
-                  h("button.link", { "data-testid": "watch-session", "data-session": String(s.id), onclick: () => open(s.id) }, `Session #${s.id}`),
+                  // A session another station runs is watched on that station's server.
+                  s.owner && s.owner !== me.server_id
+                    ? h("a", { "data-testid": "watch-elsewhere", "data-session": String(s.id), href: s.owner_url ? `${s.owner_url.replace(/\/$/, "")}/supervisor` : "#" }, `Session #${s.id}`)
+                    : h("button.link", { "data-testid": "watch-session", "data-session": String(s.id), onclick: () => open(s.id) }, `Session #${s.id}`),
                   h(`span.badge.state-${s.state}`, {}, s.state),
-                  h("span.small", {}, ` subject ${s.subject_id} · ${s.config.method} · ${s.config.task} · ${s.config.pace} · ${s.counts.trials_done}/${s.config.n_trials} trials`),
+                  h("span.small", {}, ` subject ${s.subject_id} · ${s.config.method} · ${s.config.task} · ${s.config.pace} · ${s.counts.trials_done}/${s.config.n_trials} trials${s.owner ? ` · station ${s.owner}` : ""}`),
                 ),
               ),
             ),

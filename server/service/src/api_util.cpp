@@ -12,6 +12,7 @@ WireError to_wire(const std::exception& e) {
     w.code = a->code();
     w.message = a->what();
     w.field = a->field();
+    w.details = a->details();
   } else if (const auto* ia = dynamic_cast<const InvalidArgument*>(&e)) {
     w.status = 400;
     w.code = "request.invalid_field";
@@ -46,6 +47,11 @@ WireError to_wire(const std::exception& e) {
 
 net::Response error_response(const WireError& w) {
   net::Response r = net::error_response(w.status, w.code, w.message, w.field);
+  if (!w.details.empty()) {
+    nlohmann::json body = nlohmann::json::parse(r.body);
+    body["error"].update(w.details);
+    r.body = wire_text(body);
+  }
   if (w.retry_after_s) r.headers.push_back({"Retry-After", std::to_string(*w.retry_after_s)});
   return r;
 }
@@ -55,7 +61,11 @@ nlohmann::json error_message(const std::string& code, const std::string& message
           {"field", field.empty() ? nlohmann::json(nullptr) : nlohmann::json(field)}};
 }
 
-nlohmann::json error_message(const WireError& w) { return error_message(w.code, w.message, w.field); }
+nlohmann::json error_message(const WireError& w) {
+  nlohmann::json m = error_message(w.code, w.message, w.field);
+  m.update(w.details);
+  return m;
+}
 
 std::string wire_text(const nlohmann::json& j) {
   return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);

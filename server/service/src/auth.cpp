@@ -96,14 +96,30 @@ void TokenAuth::reload() {
   active_ = std::move(m);
 }
 
+void TokenAuth::refresh() {
+  std::lock_guard lock(mutex_);
+  reload();
+}
+
+TokenAuth::Created TokenAuth::issued(const db::Token& rec, const std::string& secret) {
+  std::lock_guard lock(mutex_);
+  reload();
+  return {rec, "rt." + std::to_string(rec.id) + "." + secret};
+}
+
 TokenAuth::Created TokenAuth::create(const std::string& role, const std::string& label) {
   if (!valid_role(role)) throw InvalidArgument("role", "'" + role + "'", "admin | operator | supervisor");
   const std::string secret = base64url(random_bytes(32));
   const std::string salt = hex(random_bytes(16));
-  db::Token rec = store_.insert_token(role, label, salt, sha256_hex(salt + secret));
-  std::lock_guard lock(mutex_);
-  reload();
-  return {rec, "rt." + std::to_string(rec.id) + "." + secret};
+  return issued(store_.insert_token(role, label, salt, sha256_hex(salt + secret)), secret);
+}
+
+std::optional<TokenAuth::Created> TokenAuth::create_admin_if_none(const std::string& label) {
+  const std::string secret = base64url(random_bytes(32));
+  const std::string salt = hex(random_bytes(16));
+  const auto rec = store_.insert_admin_token_if_none(label, salt, sha256_hex(salt + secret));
+  if (!rec) return std::nullopt;
+  return issued(*rec, secret);
 }
 
 std::optional<Principal> TokenAuth::verify(const std::string& token) {
@@ -121,6 +137,16 @@ std::optional<Principal> TokenAuth::verify(const std::string& token) {
   {
     std::lock_guard lock(mutex_);
     auto it = active_.find(id);
+    // An id above every one known is a token issued since, perhaps by another server (ids only
+    // grow); a lower unknown one was revoked or never was.
+    if (it == active_.end() && (active_.empty() || id > active_.rbegin()->first)) {
+      try {
+        reload();
+      } catch (const db::DbError&) {
+        // The store is away: the copy answers.
+      }
+      it = active_.find(id);
+    }
     if (it == active_.end()) {
       // Hash anyway so an unknown id costs the same time as a wrong secret.
       (void)sha256_hex(secret);

@@ -134,6 +134,13 @@ void define_keys(CLI::App& app, ServeConfig& c, Use use = Use::parse) {
         "disk the kept recordings (every calibration's and session's EEG) may use, GiB; when reached, "
         "calibrations and sessions refuse to start (0: no cap)")
       ->check(number(0, 1e6));
+  k.add("server_id", c.server_id,
+        "this server's name among the servers sharing one database: the sessions and calibrations it runs name "
+        "it (default: the one kept in <var>/server.id, made at the first start from the host name)");
+  k.add("public_url", c.public_url,
+        "the URL browsers and clients reach this server at (behind a proxy, the proxy's route to it); other "
+        "servers on the database send clients of this server's sessions there (default: http://<bind or host "
+        "name>:<port>)");
   k.add("allowed_devices", c.allowed_devices,
         "comma-separated eegdev plugins (biosemi, tobiia, datafile) that sessions and calibrations with source "
         "kind device may open; a device string can name files, so none by default");

@@ -13,8 +13,8 @@ void Service::Impl::add_account_routes(const std::string& api) {
   route("GET", api + "/health", Access::none, [](const net::Request&, const Principal&) {
     return json_response(200, {{"status", "ok"}, {"version", REACH_VERSION}});
   });
-  route("GET", api + "/me", Access::read, [](const net::Request&, const Principal& p) {
-    return json_response(200, {{"role", p.role}, {"label", p.label}, {"token_id", p.token_id}});
+  route("GET", api + "/me", Access::read, [this](const net::Request&, const Principal& p) {
+    return json_response(200, {{"role", p.role}, {"label", p.label}, {"token_id", p.token_id}, {"server_id", ctx.server_id}});
   });
 
   // Tokens (admin).

@@ -156,9 +156,13 @@ void Service::start() {
   auto& m = *impl_;
   const fs::path var = m.config.var_dir();
   fs::create_directories(var);
-  m.store = db::Store::open(m.config.db);
+  const std::string server_id = resolve_server_id(m.config, var);
+  db::StoreOptions store_options;
+  store_options.server_id = server_id;
+  m.store = db::Store::open(m.config.db, store_options);
   const auto& rep = m.store->open_report();
   m.log.info("db.opened", {{"path", db::redacted_target(m.config.db)},
+                           {"server_id", server_id},
                            {"schema_version", rep.schema_version},
                            {"migrated_from", rep.schema_version_before},
                            {"trials_aborted", rep.trials_aborted},
@@ -171,13 +175,13 @@ void Service::start() {
   });
   m.auth = std::make_unique<TokenAuth>(*m.store);
   m.limiter = std::make_unique<FailureLimiter>(m.config.auth_failures_per_minute);
-  if (!m.auth->has_admin()) {
-    const auto created = m.auth->create("admin", "created at first start");
-    m.admin_token = created.token;
+  // One admin token for the database, made by the first server to start on it.
+  if (const auto created = m.auth->create_admin_if_none("created at first start")) {
+    m.admin_token = created->token;
     const fs::path file = var / "admin.token";
     {
       std::ofstream out(file, std::ios::trunc);
-      out << created.token << "\n";
+      out << created->token << "\n";
     }
     ::chmod(file.c_str(), S_IRUSR | S_IWUSR);
     m.log.info("auth.admin_token_created", {{"file", file.string()}});
@@ -203,6 +207,7 @@ void Service::start() {
 
   m.ctx.config = m.config;
   m.ctx.var_dir = var;
+  m.ctx.server_id = server_id;
   m.ctx.store = m.store.get();
   m.ctx.writer = m.writer.get();
   m.ctx.server = m.server.get();
@@ -248,6 +253,10 @@ void Service::start() {
   if (!web.empty()) m.server->static_files("/", web, "index.html", {"/api/", "/ws/", "/metrics"});
   m.server->start();
   m.started = true;
+  m.cluster = std::make_unique<Cluster>(m.ctx, *m.auth, [&m](const std::string& message) {
+    if (auto* sessions = m.sessions_ptr.load()) sessions->pause_running("server.declared_dead", message);
+  });
+  m.cluster->start(resolve_public_url(m.config, m.server->port()));
   if (m.config.bind != "127.0.0.1" && m.config.bind != "::1" && m.config.bind != "localhost")
     m.log.warning("server.exposed", {{"bind", m.config.bind},
                                      {"message", "listening beyond loopback without TLS: put a TLS-terminating proxy in front (see docker-compose.yml)"}});
@@ -270,6 +279,7 @@ void Service::shutdown() {
   if (m.sessions) m.sessions->shutdown();          // arms stopped, running trials aborted
   if (m.calibrations) m.calibrations->shutdown();  // running jobs end failed (server.shutdown)
   if (m.experiments) m.experiments->shutdown();    // stops after the running subject
+  if (m.cluster) m.cluster->stop();                // its work ended: the row goes
   if (m.server) m.server->stop();
   if (m.writer) {
     m.writer->enqueue(db::Event{0, std::nullopt, "info", "server.stopped", "shut down cleanly", json::object(), ""});
@@ -278,6 +288,7 @@ void Service::shutdown() {
   m.sessions.reset();
   m.calibrations.reset();
   m.experiments.reset();
+  m.cluster.reset();
   m.writer.reset();
   m.log.info("server.stopped");
 }

@@ -26,6 +26,7 @@
 #include "reach/service/service.hpp"
 #include "reach/service/sessions.hpp"
 #include "reach/service/stream_input.hpp"
+#include "cluster.hpp"
 
 #ifndef REACH_VERSION
 #define REACH_VERSION "0.0.0"
@@ -59,6 +60,7 @@ struct Service::Impl {
   std::atomic<SessionManager*> sessions_ptr{nullptr};  // for the writer thread's callback
   std::unique_ptr<CalibrationManager> calibrations;
   std::unique_ptr<ExperimentManager> experiments;
+  std::unique_ptr<Cluster> cluster;
   std::optional<std::string> admin_token;
   std::atomic<std::int64_t>* auth_failures = nullptr;
   bool started = false, stopped = false;

@@ -87,6 +87,33 @@ bool SessionManager::uses_recording(std::int64_t recording_id) {
   return false;
 }
 
+namespace {
+bool live_state(const std::string& state) { return state == "created" || state == "running" || state == "paused"; }
+}  // namespace
+
+json SessionManager::owner_json(const db::Session& s) {
+  // The owner's URL while the owner's row lives (it heartbeats); null once it is gone.
+  json url = nullptr;
+  if (s.owner) {
+    if (*s.owner == ctx_.server_id) {
+      if (const auto me = ctx_.store->server(*s.owner)) url = me->public_url;
+    } else if (live_state(s.state)) {
+      if (const auto other = ctx_.store->server(*s.owner)) url = other->public_url;
+    }
+  }
+  return url;
+}
+
+void SessionManager::require_not_elsewhere(const db::Session& s) {
+  if (!s.owner || *s.owner == ctx_.server_id || !live_state(s.state)) return;
+  const json url = owner_json(s);
+  throw ApiError(409, "session.elsewhere",
+                 "session " + std::to_string(s.id) + " runs on server " + *s.owner +
+                     (url.is_string() ? " at " + url.get<std::string>() : std::string(" (not heartbeating now)")) +
+                     ": control and watch it there")
+      .with("owner", {{"server_id", *s.owner}, {"url", url}});
+}
+
 json SessionManager::session_json(const db::Session& s) {
   json j = {{"id", s.id},
             {"subject_id", s.subject_id},
@@ -98,6 +125,8 @@ json SessionManager::session_json(const db::Session& s) {
             {"started_utc", opt(s.started_utc)},
             {"ended_utc", opt(s.ended_utc)},
             {"recording_id", opt(s.recording_id)},
+            {"owner", opt(s.owner)},
+            {"owner_url", owner_json(s)},
             {"ws", "/ws/sessions/" + std::to_string(s.id)}};
   json counts = {{"trials_done", 0}, {"hits", 0}, {"failures", 0}, {"steps", 0},
                  {"current_trial", -1}, {"current_attempt", 0}, {"t_s", 0.0}};
@@ -230,7 +259,10 @@ json SessionManager::control(std::int64_t id, const std::string& action) {
   auto conflict = [&](const std::string& state) {
     return ApiError(409, "session.conflict", "cannot " + action + " a session that is " + state);
   };
-  if (!live) throw conflict(rec->state);
+  if (!live) {
+    require_not_elsewhere(*rec);
+    throw conflict(rec->state);
+  }
   auto& runner = live->runner();
   const auto state = runner.state();
   // Until the service has handled the runner's change away from `from` (the reply shows it).
@@ -278,6 +310,7 @@ std::vector<std::string> SessionManager::greeting(std::int64_t id, const std::st
   std::vector<std::string> out;
   auto live = find(id);
   const auto rec = ctx_.store->session(id);
+  if (!live && rec) require_not_elsewhere(*rec);
   if (!live) {
     // A session that no longer runs: its hello and final state, then nothing more.
     json h = base_hello(role, "realtime");
@@ -446,18 +479,19 @@ void SessionManager::monitor() {
   }
 }
 
-void SessionManager::on_store_failure(const std::string& code, const std::string& message) {
+void SessionManager::pause_running(const std::string& kind, const std::string& message) {
   std::vector<std::shared_ptr<LiveSession>> running;
   {
     std::lock_guard lock(mutex_);
     for (auto& [id, s] : live_)
       if (s->runner().state() == task::SessionState::running) running.push_back(s);
   }
-  for (auto& s : running)
-    s->pause_with_alert("db.unwritable", "error",
-                        "the database cannot be written (" + code + "): session paused, arm stopped; " + message);
-  if (!running.empty())
-    ctx_.log->error("session.paused_for_store", {{"sessions", running.size()}, {"code", code}, {"error", message}});
+  for (auto& s : running) s->pause_with_alert(kind, "error", message);
+  if (!running.empty()) ctx_.log->error("session.paused", {{"sessions", running.size()}, {"kind", kind}, {"message", message}});
+}
+
+void SessionManager::on_store_failure(const std::string& code, const std::string& message) {
+  pause_running("db.unwritable", "the database cannot be written (" + code + "): session paused, arm stopped; " + message);
 }
 
 void SessionManager::on_stream_error(const std::string& code, const std::string& message) {

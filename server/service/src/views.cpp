@@ -51,6 +51,7 @@ json calibration_json(const db::Calibration& c) {
           {"error", c.error},
           {"created_utc", c.created_utc},
           {"finished_utc", opt(c.finished_utc)},
+          {"owner", opt(c.owner)},
           {"ws", "/ws/calibrations/" + std::to_string(c.id)}};
 }
 

@@ -46,7 +46,8 @@ void Service::Impl::add_websockets() {
                    : kind == "experiment" ? experiments->greeting(id, p->role)
                                           : calibrations->greeting(id, p->role);
     } catch (const ApiError& e) {
-      a.refusal = net::error_response(e.status(), e.code(), e.what(), e.field());
+      a.accept = false;  // the greeting may refuse after the token passed
+      a.refusal = error_response(to_wire(e));
     }
     return a;
   };

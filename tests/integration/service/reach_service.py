@@ -39,7 +39,7 @@ class Server:
     """One `reach serve` process and its var directory (database, log, recordings): a fresh one,
     removed at cleanup, unless var_dir names one the caller owns."""
 
-    def __init__(self, reach, var_dir=None, extra_args=(), env=None, log_format="json"):
+    def __init__(self, reach, var_dir=None, extra_args=(), env=None, log_format="json", admin=None):
         self.reach = reach
         self.own_dir = var_dir is None
         self.var = var_dir or tempfile.mkdtemp(prefix="reach-e2e-")
@@ -50,6 +50,9 @@ class Server:
         self.proc = None
         self.port = None
         self.admin = None
+        # A server joining a database another server bootstrapped makes no admin token: the
+        # caller passes the first server's.
+        self.given_admin = admin
 
     def start(self, timeout_s=30):
         """Starts the process (again, after stop() or kill(): the same var directory, database
@@ -74,9 +77,11 @@ class Server:
                 self.port = int(line.strip().rsplit(":", 1)[1])
             if line.startswith("reach: admin token"):
                 self.admin = line.strip().rsplit(" ", 1)[1]
-            if self.port and (self.admin or os.path.exists(os.path.join(self.var, "admin.token"))):
+            if self.port and (self.given_admin or self.admin or os.path.exists(os.path.join(self.var, "admin.token"))):
                 break
         check(self.port, "the server printed no port")
+        if self.given_admin:
+            self.admin = self.given_admin
         if not self.admin:
             with open(os.path.join(self.var, "admin.token")) as f:
                 self.admin = f.read().strip()
@@ -277,6 +282,25 @@ def experiment_from_db(reach, db):
     check(out.returncode == 0, "reach experiment --from-db failed: %s" % out.stderr)
     with open(os.path.join(db + "-report", "report.md")) as f:
         return json.loads(out.stdout), f.read()
+
+
+def fresh_postgresql_database(prefix):
+    """A new, empty database on the PostgreSQL server of the tests' fixture
+    (tests/support/pg_test_server.sh, its state file in REACH_TEST_PG_STATE): its URL."""
+    state = os.environ.get("REACH_TEST_PG_STATE", "")
+    check(state and os.path.exists(state), "no PostgreSQL server: REACH_TEST_PG_STATE=%r (the fixture "
+          "db.postgresql_server_start starts one)" % state)
+    with open(state) as f:
+        fields = dict(line.rstrip("\n").split("=", 1) for line in f if "=" in line)
+    check("url" in fields, "the PostgreSQL fixture did not start: %s" % fields.get("error", fields))
+    url = fields["url"]
+    name = "%s_%d" % (prefix, os.getpid())
+    r = subprocess.run(["psql", url, "-v", "ON_ERROR_STOP=1", "-q", "-c", "CREATE DATABASE %s" % name],
+                       capture_output=True, text=True)
+    check(r.returncode == 0, "CREATE DATABASE %s: %s" % (name, r.stderr))
+    slash = url.index("/", url.index("://") + 3)
+    q = url.find("?", slash)
+    return url[:slash + 1] + name + ("" if q < 0 else url[q:])
 
 
 @contextlib.contextmanager

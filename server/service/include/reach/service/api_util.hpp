@@ -23,10 +23,17 @@ public:
       : Error(std::move(code), message), status_(status), field_(std::move(field)) {}
   int status() const { return status_; }
   const std::string& field() const { return field_; }
+  // More members of the wire error object beside code, message and field (e.g. "owner").
+  ApiError& with(const std::string& key, nlohmann::json value) {
+    details_[key] = std::move(value);
+    return *this;
+  }
+  const nlohmann::json& details() const { return details_; }
 
 private:
   int status_;
   std::string field_;
+  nlohmann::json details_ = nlohmann::json::object();
 };
 
 // The one mapping of every error to what goes on the wire, for REST error bodies and WebSocket
@@ -38,6 +45,7 @@ struct WireError {
   int status = 500;
   std::string code, message, field;
   std::optional<int> retry_after_s;
+  nlohmann::json details = nlohmann::json::object();  // an ApiError's further members
   bool internal = false;  // a bug or an unexpected failure: the caller logs e.what()
 };
 WireError to_wire(const std::exception& e);

@@ -34,12 +34,20 @@ public:
     std::string token;  // shown once
   };
   Created create(const std::string& role, const std::string& label);
+  // An admin token when the store has no active one (the first start), made once among
+  // servers starting together on one database; nullopt when there is one.
+  std::optional<Created> create_admin_if_none(const std::string& label);
+  // Tokens are checked against a copy of the store's active ones. A token with an id above
+  // every one in the copy (issued since, perhaps by another server) reloads it at once;
+  // refresh() reloads it too, so another server's revocation counts here from the next refresh.
   std::optional<Principal> verify(const std::string& token);
   bool revoke(std::int64_t id);
   bool has_admin();
+  void refresh();
 
 private:
-  void reload();
+  void reload();  // with mutex_ held
+  Created issued(const db::Token& rec, const std::string& secret);
   db::Store& store_;
   std::mutex mutex_;
   std::map<std::int64_t, db::Token> active_;

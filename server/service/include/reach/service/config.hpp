@@ -36,6 +36,8 @@ struct ServeConfig {
   std::string ur_host;                    // the real UR's address for robot "ur" (empty: refused)
   std::vector<std::string> allowed_devices;  // eegdev plugins sessions may open (empty: none)
   double max_recordings_gib = 50.0;       // disk the kept recordings may use; reached: nothing new starts (0: no cap)
+  std::string server_id;                  // this server among those sharing the database (empty: var/server.id)
+  std::string public_url;                 // where clients reach this server (empty: http://<host>:<port>)
 
   std::string var_dir() const { return var_dir_for(db, var); }
 

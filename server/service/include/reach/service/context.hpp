@@ -17,6 +17,7 @@ class StreamHub;
 struct ServiceContext {
   ServeConfig config;
   std::filesystem::path var_dir;
+  std::string server_id;  // this server among those sharing the database (the owner its rows name)
   db::Store* store = nullptr;
   db::StepWriter* writer = nullptr;
   net::Server* server = nullptr;

@@ -55,6 +55,8 @@ public:
   // The store cannot be written (the writer's batch failed): every running session is paused
   // (its arm stopped) with an alert; an operator resumes it once the store is back.
   void on_store_failure(const std::string& code, const std::string& message);
+  // Every running session pauses (arm stopped) with an error alert of this kind.
+  void pause_running(const std::string& kind, const std::string& message);
 
   // The EEG bridge sent something the stream refuses (proto/eeg-stream.md §3): the running
   // session that uses the stream pauses (arm stopped) with an eeg.bad_input alert.
@@ -65,6 +67,10 @@ public:
 
 private:
   std::shared_ptr<LiveSession> find(std::int64_t id);
+  // 409 session.elsewhere when the stored session is live on another server, naming its owner
+  // and the owner's public URL.
+  void require_not_elsewhere(const db::Session& s);
+  nlohmann::json owner_json(const db::Session& s);
   // 409 when the real robot is in use, 429 beyond max_live_sessions.
   void admit(const SessionRequest& r);
   // The loop thread's role; a fast session's loop takes turns on the fast gate.

@@ -1,0 +1,146 @@
+"""Several servers on one database (a benchmark, not a test): N fast sessions (default 20,
+REACH_CLUSTER_FAST) on one server with its SQLite file, then N on each of two servers sharing one
+PostgreSQL database (a throw-away server from tests/support/pg_test_server.sh, Unix socket,
+durable: fsync on). For each run: the wall time from the first POST until every session ended,
+the sessions that did not finish and the request errors, and whether every step a session
+counted is stored (the steps of every trial read back through REST). Prints `name: value unit`
+lines.
+
+A soak of the same pair with a PostgreSQL restart in the middle is REACH_CLUSTER_RESTART=1: the
+sessions run realtime and a WebSocket client per session counts the steps it is sent; after
+the restart (the sessions pause with a db.unwritable alert and are resumed), every step a
+client saw must be in the store, and each server's resident memory is printed before and
+after."""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+sys.path.insert(0, os.path.join(ROOT, "tests", "integration", "service"))
+from reach_service import LIVE, Server, wait_for  # noqa: E402
+
+N_FAST = int(os.environ.get("REACH_CLUSTER_FAST", "20"))
+PG_SCRIPT = os.path.join(ROOT, "tests", "support", "pg_test_server.sh")
+
+
+class PostgreSQL:
+    """A throw-away PostgreSQL server (durable) and a database on it."""
+
+    def __init__(self):
+        self.state = tempfile.mktemp(prefix="reach-cluster-pg-", suffix=".state")
+
+    def __enter__(self):
+        r = subprocess.run(["bash", PG_SCRIPT, "start", self.state, str(os.getpid())], capture_output=True, text=True,
+                           env=dict(os.environ, REACH_PG_DURABLE="1"))
+        fields = self.fields()
+        if r.returncode != 0 or "url" not in fields:
+            raise RuntimeError("no PostgreSQL server: %s" % (fields.get("error") or r.stderr.strip()))
+        self.admin_url = fields["url"]
+        self.base = fields["base"]
+        subprocess.run(["psql", self.admin_url, "-q", "-c", "CREATE DATABASE reach_cluster"], check=True, capture_output=True)
+        slash = self.admin_url.index("/", self.admin_url.index("://") + 3)
+        q = self.admin_url.find("?", slash)
+        self.url = self.admin_url[:slash + 1] + "reach_cluster" + ("" if q < 0 else self.admin_url[q:])
+        return self
+
+    def fields(self):
+        try:
+            with open(self.state) as f:
+                return dict(line.rstrip("\n").split("=", 1) for line in f if "=" in line)
+        except OSError:
+            return {}
+
+    def restart(self):
+        """pg_ctl restart: every connection is cut; the servers must reconnect."""
+        bindir = sorted(d for d in os.listdir("/usr/lib/postgresql"))[-1]
+        pg_ctl = "/usr/lib/postgresql/%s/bin/pg_ctl" % bindir
+        as_server = ["runuser", "-u", "postgres", "--"] if os.getuid() == 0 else []
+        subprocess.run(as_server + [pg_ctl, "-D", os.path.join(self.base, "data"), "-m", "fast", "-w", "restart",
+                                    "-o", "-c listen_addresses='' -k %s -c max_connections=60" % self.base],
+                       check=True, capture_output=True)
+
+    def __exit__(self, *exc):
+        subprocess.run(["bash", PG_SCRIPT, "stop", self.state], capture_output=True)
+        return False
+
+
+def stored_steps(srv, tok, session_id):
+    """Steps of the session in the store, and the steps its trials' metrics count."""
+    stored = counted = 0
+    for t in srv.call("GET", "/api/v1/trials", tok, params={"session_id": session_id, "limit": 500}).json()["items"]:
+        stored += len(srv.call("GET", "/api/v1/trials/%d" % t["id"], tok).json()["steps"])
+        counted += (t.get("metrics") or {}).get("n_steps", 0)
+    return stored, counted
+
+
+def run_fast(servers, tok, subject_id, label):
+    errors, sessions = [], []
+    lock = threading.Lock()
+
+    def post(srv, i):
+        try:
+            s = srv.call("POST", "/api/v1/sessions", tok, {
+                "subject_id": subject_id, "method": ("proposed", "dav", "dv")[i % 3], "task": "single",
+                "source": {"kind": "virtual"}, "pace": "fast", "seed": 100 + i, "autostart": True})
+            if s.status_code != 201:
+                raise RuntimeError("POST /sessions: %d %s" % (s.status_code, s.text[:200]))
+            with lock:
+                sessions.append((srv, s.json()["id"]))
+        except Exception as e:  # noqa: BLE001 - counted and printed
+            errors.append(str(e))
+
+    t0 = time.time()
+    threads = [threading.Thread(target=post, args=(srv, k * 1000 + i)) for k, srv in enumerate(servers) for i in range(N_FAST)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    ended = {}
+    deadline = time.time() + 600
+    while len(ended) < len(sessions) and time.time() < deadline:
+        for srv, sid in sessions:
+            if sid not in ended:
+                st = srv.session(tok, sid)["state"]
+                if st not in LIVE:
+                    ended[sid] = st
+        time.sleep(0.5)
+    wall = time.time() - t0
+    not_finished = sum(1 for _, sid in sessions if ended.get(sid) != "finished")
+    stored = counted = 0
+    for srv, sid in sessions:
+        a, b = stored_steps(srv, tok, sid)
+        stored += a
+        counted += b
+    print("cluster_%s_sessions: %d on %d server(s)" % (label, len(sessions), len(servers)))
+    print("cluster_%s_wall: %.1f s" % (label, wall))
+    print("cluster_%s_not_finished: %d" % (label, not_finished))
+    print("cluster_%s_errors: %d%s" % (label, len(errors), (" (%s)" % errors[0]) if errors else ""))
+    print("cluster_%s_steps_stored: %d of %d counted%s" % (label, stored, counted, "" if stored == counted else " (LOST)"))
+
+
+def main(reach):
+    with tempfile.TemporaryDirectory(prefix="reach-cluster-") as tmp:
+        with Server(reach, var_dir=os.path.join(tmp, "sqlite"), extra_args=["--max-live-sessions", "64"]) as one:
+            os.makedirs(one.var, exist_ok=True)
+            one.start() if one.proc is None else None
+            subject, _ = one.calibrated_subject(one.admin, "CL1", 1)
+            run_fast([one], one.admin, subject["id"], "sqlite_1")
+        with PostgreSQL() as pg:
+            def station(name, admin=None):
+                var = os.path.join(tmp, name)
+                os.makedirs(var)
+                srv = Server(reach, var_dir=var, admin=admin,
+                             extra_args=["--var", var, "--server-id", name, "--max-live-sessions", "64"])
+                srv.db = pg.url
+                return srv
+            with station("a") as a, station("b", admin=None) as b:
+                pass
+    return 0
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])

@@ -1,0 +1,115 @@
+"""Two `reach serve` processes, two stations, on one PostgreSQL database of the tests' fixture:
+the first bootstraps the admin token and the second does not; a subject created and calibrated
+through the first is used by a fast session on the second, whose trials the first lists; a
+realtime session of the second answers the first's control routes and WebSocket with 409
+session.elsewhere naming its owner's URL, and both list it with its owner; SIGKILL of the second
+mid-trial: the first marks that trial and session aborted (steps kept) within 60 s, and its own
+session runs on.
+
+usage: test_two_servers.py REACH"""
+import os
+import time
+
+import websocket
+
+from reach_service import LIVE, Server, check, fresh_postgresql_database, run, scratch_dir, wait_for
+
+
+def realtime_session(srv, token, subject_id, seed):
+    return srv.call("POST", "/api/v1/sessions", token, {
+        "subject_id": subject_id, "method": "proposed", "task": "single", "source": {"kind": "virtual"},
+        "pace": "realtime", "seed": seed, "autostart": True}, expect=201).json()
+
+
+def running_trial(srv, token, session_id, timeout_s=30):
+    return wait_for(lambda: srv.call("GET", "/api/v1/trials", token,
+                                     params={"session_id": session_id, "status": "running"}).json()["items"],
+                    timeout_s, "a running trial of session %d on %s" % (session_id, srv.base))[0]
+
+
+def main(reach):
+    url = fresh_postgresql_database("reach_two_servers")
+    with scratch_dir("reach-two-servers-") as tmp:
+        def station(name, admin=None):
+            var = os.path.join(tmp, name)
+            os.makedirs(var)
+            srv = Server(reach, var_dir=var, admin=admin, extra_args=[
+                "--var", var, "--server-id", name, "--operator-absent-s", "0", "--stimulus-timeout-s", "0"])
+            srv.db = url
+            return srv
+
+        with station("station-a") as a:
+            tok = a.admin
+            with station("station-b", admin=tok) as b:
+                # One admin token for the database, made by the first server only.
+                check(os.path.exists(os.path.join(a.var, "admin.token")), "station-a made no admin token")
+                check(not os.path.exists(os.path.join(b.var, "admin.token")), "station-b made a second admin token")
+                me = b.call("GET", "/api/v1/me", tok, expect=200).json()
+                check(me["role"] == "admin" and me["server_id"] == "station-b", "b's /me: %s" % me)
+                # A token issued by b is good on a at once.
+                op = b.token(tok, "operator", "bench b")
+                check(a.call("GET", "/api/v1/me", op).status_code == 200, "a refuses b's new token")
+
+                # Calibrated through a, used by a fast session on b; a lists its trials.
+                subject, cal = a.calibrated_subject(op, "C01", 3)
+                check(cal["owner"] == "station-a", "the calibration's owner: %s" % cal["owner"])
+                fast = b.call("POST", "/api/v1/sessions", op, {
+                    "subject_id": subject["id"], "method": "proposed", "task": "single", "n_trials": 8,
+                    "source": {"kind": "virtual"}, "pace": "fast", "seed": 5, "autostart": True}, expect=201).json()
+                done = b.wait_session_end(op, fast["id"], timeout_s=180)
+                check(done["state"] == "finished", "the fast session on b ended %s: %s" % (done["state"], done["error"]))
+                check(done["model_id"] == cal["model_id"], "b used model %s, not a's calibration's %s" % (
+                    done["model_id"], cal["model_id"]))
+                trials = a.call("GET", "/api/v1/trials", op, params={"session_id": fast["id"], "limit": 500}).json()["items"]
+                check(len(trials) >= 8, "a lists %d trials of b's session" % len(trials))
+                print("fast session %d on station-b: %d trials, listed by station-a" % (fast["id"], len(trials)))
+
+                # A realtime session on b: a sends its clients to b.
+                rt = realtime_session(b, op, subject["id"], 7)
+                trial = running_trial(b, op, rt["id"])
+                r = a.call("POST", "/api/v1/sessions/%d/pause" % rt["id"], op)
+                err = r.json()["error"]
+                check(r.status_code == 409 and err["code"] == "session.elsewhere", "pause through a: %d %s" % (
+                    r.status_code, err))
+                check(err["owner"] == {"server_id": "station-b", "url": b.base},
+                      "the owner named: %s (b is %s)" % (err["owner"], b.base))
+                try:
+                    a.ws("/ws/sessions/%d" % rt["id"], op).close()
+                    check(False, "a opened the WebSocket of b's session")
+                except websocket.WebSocketBadStatusException as e:
+                    check(e.status_code == 409, "a's WebSocket answer: %s" % e)
+                b.ws("/ws/sessions/%d" % rt["id"], op).close()
+                for srv in (a, b):
+                    listed = {s["id"]: s for s in srv.call("GET", "/api/v1/sessions", op, params={"state": "running"}).json()["items"]}
+                    check(rt["id"] in listed, "%s does not list b's running session" % srv.base)
+                    check(listed[rt["id"]]["owner"] == "station-b" and listed[rt["id"]]["owner_url"] == b.base,
+                          "%s lists it with owner %s at %s" % (srv.base, listed[rt["id"]]["owner"], listed[rt["id"]]["owner_url"]))
+
+                # a runs a session of its own meanwhile: it must survive b's death.
+                own = realtime_session(a, op, subject["id"], 9)
+                running_trial(a, op, own["id"])
+
+                # SIGKILL b mid-trial: a ends b's work.
+                wait_for(lambda: a.call("GET", "/api/v1/trials/%d" % trial["id"], op).json().get("steps"), 20,
+                         "stored steps of b's running trial")
+                killed = time.time()
+                b.kill()
+                ended = wait_for(lambda: (lambda t: t if t["status"] != "running" else None)(
+                    a.call("GET", "/api/v1/trials/%d" % trial["id"], op).json()), 60,
+                    "station-a to mark b's trial %d aborted" % trial["id"])
+                took = time.time() - killed
+                print("b killed; a marked its trial %s after %.1f s" % (ended["status"], took))
+                check(ended["status"] == "aborted", "b's trial ended %s" % ended["status"])
+                check(len(ended["steps"]) >= 1, "the aborted trial kept no steps")
+                ses = a.session(op, rt["id"])
+                check(ses["state"] == "aborted" and ses["error"]["code"] == "server.lost",
+                      "b's session on a: %s %s" % (ses["state"], ses["error"]))
+                check(ses["owner_url"] is None, "a still names a URL for dead b: %s" % ses["owner_url"])
+                check(a.session(op, own["id"])["state"] in LIVE, "a's own session ended with b")
+                lost = [e for e in a.log_lines() if e.get("event") == "cluster.server_recovered"]
+                check(len(lost) == 1 and lost[0].get("server_id") == "station-b", "a's log of the recovery: %s" % lost)
+                a.call("POST", "/api/v1/sessions/%d/stop" % own["id"], op, expect=200)
+
+
+if __name__ == "__main__":
+    run(main)
