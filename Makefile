@@ -8,7 +8,7 @@ REACH_DATA_DIR ?= $(abspath ../shared/data)
 export REACH_DATA_DIR
 CTEST_ARGS ?=
 
-.PHONY: all deps configure build test run eval bench golden paper-check e2e soak clean help asan-test tsan-test fuzz sanitize-smoke sanitize-build sanitize-run
+.PHONY: all deps configure build test run eval bench golden paper-check e2e soak cluster-soak clean help asan-test tsan-test fuzz sanitize-smoke sanitize-build sanitize-run
 
 all: build
 
@@ -18,6 +18,8 @@ help:
 	@echo "make test    install, build, run every test (CTEST_ARGS='-L unit' for a subset)"
 	@echo "make bench   benchmarks, printed as 'name: value unit'"
 	@echo "make e2e     the browser tests (screenshots in build/e2e-screenshots)"
+	@echo "make soak    30 minutes of mixed load on one server (REACH_SOAK_MINUTES)"
+	@echo "make cluster-soak  two servers on one PostgreSQL, restarted mid-session: steps lost, memory"
 	@echo "make golden  regenerate the scipy and scikit-learn reference values in tests/golden/"
 	@echo "make asan-test / tsan-test  the tests under ASan+UBSan / TSan (build-asan, build-tsan)"
 	@echo "make sanitize-smoke  the sanitizer subset that make test runs last"
@@ -76,6 +78,11 @@ e2e: build
 # 30 minutes of mixed load on one server, memory and latency each minute.
 soak: build
 	@$(PYTHON) bench/service_soak.py $(BUILD)/bin/reach
+
+# Two servers on one PostgreSQL database, realtime sessions on both, PostgreSQL restarted in the
+# middle: steps the clients saw that the store lacks, and each server's memory before and after.
+cluster-soak: build
+	@REACH_CLUSTER_RESTART=1 $(PYTHON) bench/cluster_load.py $(BUILD)/bin/reach
 
 bench: build
 	@PYTHON=$(PYTHON) BUILD=$(BUILD) scripts/run-bench

@@ -59,9 +59,9 @@ class PostgreSQL:
         bindir = sorted(d for d in os.listdir("/usr/lib/postgresql"))[-1]
         pg_ctl = "/usr/lib/postgresql/%s/bin/pg_ctl" % bindir
         as_server = ["runuser", "-u", "postgres", "--"] if os.getuid() == 0 else []
-        subprocess.run(as_server + [pg_ctl, "-D", os.path.join(self.base, "data"), "-m", "fast", "-w", "restart",
-                                    "-o", "-c listen_addresses='' -k %s -c max_connections=60" % self.base],
-                       check=True, capture_output=True)
+        # Without -o, pg_ctl restarts with the options the server was started with.
+        subprocess.run(as_server + [pg_ctl, "-D", os.path.join(self.base, "data"), "-l", os.path.join(self.base, "server.log"),
+                                    "-m", "fast", "-w", "restart"], check=True, capture_output=True)
 
     def __exit__(self, *exc):
         subprocess.run(["bash", PG_SCRIPT, "stop", self.state], capture_output=True)
@@ -122,24 +122,105 @@ def run_fast(servers, tok, subject_id, label):
     print("cluster_%s_steps_stored: %d of %d counted%s" % (label, stored, counted, "" if stored == counted else " (LOST)"))
 
 
+def station(tmp, pg, name, admin=None):
+    var = os.path.join(tmp, name)
+    os.makedirs(var)
+    srv = Server(reach_binary[0], var_dir=var, admin=admin, extra_args=[
+        "--var", var, "--server-id", name, "--max-live-sessions", "64", "--operator-absent-s", "0",
+        "--stimulus-timeout-s", "0"])
+    srv.db = pg.url
+    return srv
+
+
+def soak_restart(pg, servers, tok, subject_id):
+    seen, alerts, stop = {}, [], threading.Event()
+    lock = threading.Lock()
+    sessions = []
+    for k, srv in enumerate(servers):
+        for i in range(2):
+            s = srv.call("POST", "/api/v1/sessions", tok, {
+                "subject_id": subject_id, "method": "proposed", "task": "single", "n_trials": 2,
+                "source": {"kind": "virtual"}, "pace": "realtime", "seed": 10 * k + i, "autostart": True}, expect=201).json()
+            sessions.append((srv, s["id"]))
+
+    def watch(srv, sid):
+        ws = srv.ws("/ws/sessions/%d" % sid, tok)
+        ws.settimeout(2)
+        while not stop.is_set():
+            try:
+                m = json.loads(ws.recv())
+            except Exception:  # noqa: BLE001 - a quiet second; the loop checks stop
+                continue
+            with lock:
+                if m.get("type") == "step":
+                    seen.setdefault(sid, set()).add((m["trial_id"], m["k"]))
+                elif m.get("type") == "alert":
+                    alerts.append(m.get("kind"))
+        ws.close()
+
+    watchers = [threading.Thread(target=watch, args=x, daemon=True) for x in sessions]
+    for t in watchers:
+        t.start()
+    rss_before = [srv.memory_kib() for srv in servers]
+    time.sleep(8)
+    t_restart = time.time()
+    pg.restart()
+    print("cluster_restart_pg_restart: %.1f s" % (time.time() - t_restart))
+    resumed, ended = 0, {}
+    deadline = time.time() + 300
+    while len(ended) < len(sessions) and time.time() < deadline:
+        for srv, sid in sessions:
+            if sid in ended:
+                continue
+            r = srv.call("GET", "/api/v1/sessions/%d" % sid, tok)
+            if r.status_code != 200:
+                continue  # the store is still coming back (503)
+            st = r.json()["state"]
+            if st == "paused" and srv.call("POST", "/api/v1/sessions/%d/resume" % sid, tok).status_code == 200:
+                resumed += 1
+            elif st not in LIVE:
+                ended[sid] = st
+        time.sleep(0.5)
+    time.sleep(1)
+    stop.set()
+    rss_after = [srv.memory_kib() for srv in servers]
+    n_seen = n_lost = 0
+    for srv, sid in sessions:
+        stored = set()
+        for t in srv.call("GET", "/api/v1/trials", tok, params={"session_id": sid, "limit": 500}).json()["items"]:
+            stored |= {(t["id"], s["k"]) for s in srv.call("GET", "/api/v1/trials/%d" % t["id"], tok).json()["steps"]}
+        mine = seen.get(sid, set())
+        n_seen += len(mine)
+        n_lost += len(mine - stored)
+    print("cluster_restart_sessions: %d on %d servers (realtime)" % (len(sessions), len(servers)))
+    print("cluster_restart_ended: %s" % sorted(ended.values()))
+    print("cluster_restart_db_alerts: %d (db.unwritable), %d resumes" % (alerts.count("db.unwritable"), resumed))
+    print("cluster_restart_steps_seen_by_clients: %d" % n_seen)
+    print("cluster_restart_steps_lost: %d" % n_lost)
+    for srv, before, after in zip(servers, rss_before, rss_after):
+        print("cluster_restart_rss_%s: %.1f -> %.1f MiB" % (os.path.basename(srv.var), before / 1024.0, after / 1024.0))
+
+
+reach_binary = [None]
+
+
 def main(reach):
+    reach_binary[0] = reach
+    restart = os.environ.get("REACH_CLUSTER_RESTART") == "1"
     with tempfile.TemporaryDirectory(prefix="reach-cluster-") as tmp:
-        with Server(reach, var_dir=os.path.join(tmp, "sqlite"), extra_args=["--max-live-sessions", "64"]) as one:
-            os.makedirs(one.var, exist_ok=True)
-            one.start() if one.proc is None else None
-            subject, _ = one.calibrated_subject(one.admin, "CL1", 1)
-            run_fast([one], one.admin, subject["id"], "sqlite_1")
-        with PostgreSQL() as pg:
-            def station(name, admin=None):
-                var = os.path.join(tmp, name)
-                os.makedirs(var)
-                srv = Server(reach, var_dir=var, admin=admin,
-                             extra_args=["--var", var, "--server-id", name, "--max-live-sessions", "64"])
-                srv.db = pg.url
-                return srv
-            with station("a") as a, station("b", admin=None) as b:
-                pass
-    return 0
+        if not restart:
+            var = os.path.join(tmp, "sqlite")
+            os.makedirs(var)
+            with Server(reach, var_dir=var, extra_args=["--max-live-sessions", "64"]) as one:
+                subject, _ = one.calibrated_subject(one.admin, "CL1", 1)
+                run_fast([one], one.admin, subject["id"], "sqlite_1")
+        with PostgreSQL() as pg, station(tmp, pg, "station-a") as a:
+            with station(tmp, pg, "station-b", a.admin) as b:
+                subject, _ = a.calibrated_subject(a.admin, "CL2", 1)
+                if restart:
+                    soak_restart(pg, [a, b], a.admin, subject["id"])
+                else:
+                    run_fast([a, b], a.admin, subject["id"], "postgresql_2")
 
 
 if __name__ == "__main__":

@@ -35,6 +35,7 @@ json experiment_json(const db::Experiment& e) {
           {"error", e.error},
           {"created_utc", e.created_utc},
           {"finished_utc", opt(e.finished_utc)},
+          {"owner", opt(e.owner)},
           {"ws", "/ws/experiments/" + std::to_string(e.id)}};
 }
 
