@@ -412,7 +412,7 @@ paths:
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
         '409':
-          description: '`recording.in_use`: a live session or a running calibration uses it.'
+          description: '`recording.in_use`: a live session or a running calibration uses it. `recording.elsewhere`: another server keeps its files (`error.owner` names it); delete it there.'
           content:
             application/json:
               schema: {$ref: 'schemas/error.json'}
@@ -451,6 +451,11 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: '`recording.elsewhere`: another server''s var directory keeps the files; `error.owner` names it and its public URL.'
+          content:
+            application/json:
+              schema: {$ref: 'schemas/error.json'}
         '422': {$ref: '#/components/responses/Unprocessable'}
         '429': {$ref: '#/components/responses/RateLimited'}
         '503': {$ref: '#/components/responses/Unavailable'}

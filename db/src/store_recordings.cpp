@@ -10,7 +10,7 @@ const Columns<Recording> recording_columns = {
     {"format", &Recording::format}, {"path", &Recording::path}, {"bytes", &Recording::bytes},
     {"sha256_hex", &Recording::sha256_hex}, {"srate_hz", &Recording::srate_hz},
     {"n_channels", &Recording::n_channels}, {"n_samples", &Recording::n_samples}, {"meta", &Recording::meta},
-    {"created_utc", &Recording::created_utc}};
+    {"created_utc", &Recording::created_utc}, {"owner", &Recording::owner}};
 
 }  // namespace
 
@@ -20,6 +20,7 @@ Recording Store::insert_recording(const Recording& r) {
     Recording row = r;
     row.meta = detail::or_object(r.meta);
     row.created_utc = utc_now();
+    row.owner = impl_->owner();
     return impl_->insert("recordings", recording_columns, row, "insert_recording");
   });
 }

@@ -79,6 +79,9 @@ TEST_P(StoreTest, Owner_IsTheServerThatInsertedTheRow) {
   EXPECT_EQ(a->insert_session(subj.id, std::nullopt, json::object()).owner, "a");
   EXPECT_EQ(a->calibration(a->insert_calibration(subj.id, json::object()).id)->owner, "a");
   EXPECT_EQ(a->experiment(a->insert_experiment(json::object()).id)->owner, "a");
+  const Recording r{.subject_id = subj.id, .origin = "upload", .format = "gdf", .path = "recordings/u.gdf", .bytes = 1,
+                    .sha256_hex = std::string(64, 'b'), .srate_hz = 256, .n_channels = 8, .n_samples = 1};
+  EXPECT_EQ(a->recording(a->insert_recording(r).id)->owner, "a");
   // Read through another server, the same.
   auto b = open_as(file, "b");
   EXPECT_EQ(b->sessions(subj.id, {}).items.at(0).owner, "a");

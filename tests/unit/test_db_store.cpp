@@ -120,24 +120,25 @@ TEST_P(StoreTest, Migration4_KeepsEveryRecordingAndTheCalibrationsLinksToThem) {
   reach::testing::TempDir mig;
   copy_migrations(db.migrations_dir(), mig.path(), "0004");
   const std::string f = db.another("v3");
-  std::int64_t cal_id = 0, rec_id = 0, subject_id = 0;
+  std::int64_t subject_id = 0;
   {
     StoreOptions o;
     o.migrations_dir = mig.path();
     auto old = Store::open(f, o);
     ASSERT_EQ(old->schema_version(), 3);
-    const auto subj = old->insert_subject("V3", "");
-    const Recording r{.subject_id = subj.id, .origin = "calibration", .format = "reach-f32",
-                      .path = "recordings/calibration-1.json", .bytes = 1234, .sha256_hex = std::string(64, 'a'),
-                      .srate_hz = 512, .n_channels = 9, .n_samples = 100};
-    rec_id = old->insert_recording(r).id;
-    subject_id = subj.id;
+    subject_id = old->insert_subject("V3", "").id;
   }
-  // The calibration row as version 3 had it (this program's insert_calibration writes newer
-  // columns).
+  // The recording and calibration rows as version 3 had them (this program's inserts write
+  // newer columns).
+  const std::string subj = std::to_string(subject_id);
+  db.exec_on(f, "INSERT INTO recordings (subject_id, origin, format, path, bytes, sha256_hex, srate_hz, n_channels,"
+                " n_samples, meta, created_utc) VALUES (" + subj + ", 'calibration', 'reach-f32',"
+                " 'recordings/calibration-1.json', 1234, '" + std::string(64, 'a') + "', 512, 9, 100, '{}',"
+                " '2026-12-01T00:00:00.000Z')");
+  const std::int64_t rec_id = db.count_on(f, "SELECT MAX(id) FROM recordings");
   db.exec_on(f, "INSERT INTO calibrations (subject_id, status, request, progress, recording_id, created_utc)"
-                " VALUES (" + std::to_string(subject_id) + ", 'done', '{}', '{}', " + std::to_string(rec_id) + ", '2026-12-01T00:00:00.000Z')");
-  cal_id = db.count_on(f, "SELECT MAX(id) FROM calibrations");
+                " VALUES (" + subj + ", 'done', '{}', '{}', " + std::to_string(rec_id) + ", '2026-12-01T00:00:00.000Z')");
+  const std::int64_t cal_id = db.count_on(f, "SELECT MAX(id) FROM calibrations");
   auto now = Store::open(f);
   EXPECT_EQ(now->schema_version(), Store::newest_migration());
   ASSERT_TRUE(now->recording(rec_id));

@@ -36,7 +36,8 @@ json token_json(const db::Token& t) {
 json recording_json(const db::Recording& r) {
   return {{"id", r.id},         {"subject_id", r.subject_id}, {"origin", r.origin},   {"format", r.format},
           {"bytes", r.bytes},   {"sha256", r.sha256_hex},     {"srate_hz", r.srate_hz}, {"n_channels", r.n_channels},
-          {"n_samples", r.n_samples}, {"meta", r.meta},       {"created_utc", r.created_utc}};
+          {"n_samples", r.n_samples}, {"meta", r.meta},       {"created_utc", r.created_utc},
+          {"owner", opt(r.owner)}};
 }
 
 json calibration_json(const db::Calibration& c) {

@@ -1,6 +1,7 @@
 """Two `reach serve` processes, two stations, on one PostgreSQL database of the tests' fixture:
 the first bootstraps the admin token and the second does not; a subject created and calibrated
-through the first is used by a fast session on the second, whose trials the first lists; a
+through the first is used by a fast session on the second, whose trials the first lists; the
+calibration's recording is served by the first only (the second answers 409 recording.elsewhere); a
 realtime session of the second answers the first's control routes and WebSocket with 409
 session.elsewhere naming its owner's URL, and both list it with its owner; SIGKILL of the second
 mid-trial: the first marks that trial and session aborted (steps kept) within 60 s, and its own
@@ -53,6 +54,13 @@ def main(reach):
                 # Calibrated through a, used by a fast session on b; a lists its trials.
                 subject, cal = a.calibrated_subject(op, "C01", 3)
                 check(cal["owner"] == "station-a", "the calibration's owner: %s" % cal["owner"])
+                # Its recording's files are in a's var directory: b sends the client there.
+                data = "/api/v1/recordings/%d/data" % cal["recording_id"]
+                r = b.call("GET", data, op)
+                check(r.status_code == 409 and r.json()["error"]["code"] == "recording.elsewhere" and
+                      r.json()["error"]["owner"] == {"server_id": "station-a", "url": a.base},
+                      "the recording's data through b: %d %s" % (r.status_code, r.text[:300]))
+                check(a.call("GET", data, op).status_code == 200, "a does not serve its own recording")
                 fast = b.call("POST", "/api/v1/sessions", op, {
                     "subject_id": subject["id"], "method": "proposed", "task": "single", "n_trials": 8,
                     "source": {"kind": "virtual"}, "pace": "fast", "seed": 5, "autostart": True}, expect=201).json()

@@ -90,6 +90,7 @@ struct Recording {
   std::int64_t n_samples = 0;
   nlohmann::json meta = nlohmann::json::object();  // file name, channel names, ...
   std::string created_utc;
+  std::optional<std::string> owner;  // the id of the server whose var directory holds the files
 };
 
 struct Calibration {
