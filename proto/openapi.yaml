@@ -494,7 +494,7 @@ paths:
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
         '409':
-          description: '`calibration.conflict`: the subject is being calibrated already; `stream.busy`: no EEG bridge, or another session or calibration uses it.'
+          description: '`calibration.conflict`: the subject is being calibrated already; `stream.busy`: no EEG bridge, or another session or calibration uses it; `recording.elsewhere` (field source.recording_id): another server keeps the recording''s files.'
           content:
             application/json:
               schema: {$ref: 'schemas/error.json'}
@@ -699,7 +699,7 @@ paths:
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
         '409':
-          description: '`session.conflict`: robot ur is held by another live session.'
+          description: '`session.conflict`: robot ur is held by another live session. `recording.elsewhere` (field source.recording_id): another server keeps the replayed recording''s files; `error.owner` names it.'
           content:
             application/json:
               schema: {$ref: 'schemas/error.json'}

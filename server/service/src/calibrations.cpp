@@ -213,6 +213,7 @@ json CalibrationManager::create(std::int64_t subject_id, const json& body) {
     const auto rec = ctx_.store->recording(*job->recording_id);
     if (!rec || rec->subject_id != subject_id)
       throw ApiError(404, "recording.not_found", "subject " + std::to_string(subject_id) + " has no recording " + std::to_string(*job->recording_id), "source.recording_id");
+    require_recording_here(ctx_, *rec, "source.recording_id");
     job->prepared = prepare_recording(ctx_, *rec, markers);
   }
   if (subject_running(subject_id)) throw ApiError(409, "calibration.conflict", "subject " + std::to_string(subject_id) + " is being calibrated already");

@@ -11,6 +11,17 @@ namespace reach::service {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+void require_recording_here(ServiceContext& ctx, const db::Recording& rec, const std::string& field) {
+  if (!rec.owner || *rec.owner == ctx.server_id) return;
+  const auto owner = ctx.store->server(*rec.owner);
+  const nlohmann::json url = owner ? nlohmann::json(owner->public_url) : nlohmann::json(nullptr);
+  throw ApiError(409, "recording.elsewhere",
+                 "the files of recording " + std::to_string(rec.id) + " are kept by server " + *rec.owner +
+                     (owner ? " at " + owner->public_url : std::string(" (not heartbeating now)")) + ": use it there",
+                 field)
+      .with("owner", {{"server_id", *rec.owner}, {"url", url}});
+}
+
 void require_recording_space(ServiceContext& ctx) {
   const double cap_bytes = ctx.config.max_recordings_gib * 1024.0 * 1024.0 * 1024.0;
   if (cap_bytes <= 0) return;

@@ -18,16 +18,6 @@ namespace reach::service {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-void Service::Impl::require_recording_here(const db::Recording& rec) {
-  if (!rec.owner || *rec.owner == ctx.server_id) return;
-  const auto owner = store->server(*rec.owner);
-  const nlohmann::json url = owner ? nlohmann::json(owner->public_url) : nlohmann::json(nullptr);
-  throw ApiError(409, "recording.elsewhere",
-                 "the files of recording " + std::to_string(rec.id) + " are kept by server " + *rec.owner +
-                     (owner ? " at " + owner->public_url : std::string(" (not heartbeating now)")) + ": ask it there")
-      .with("owner", {{"server_id", *rec.owner}, {"url", url}});
-}
-
 void Service::Impl::add_recording_routes(const std::string& api) {
   // Recordings.
   net::RouteOptions upload;
@@ -129,7 +119,7 @@ void Service::Impl::add_recording_routes(const std::string& api) {
     const std::string name = "recording-" + std::to_string(id) + "." + format;
     resp.headers.push_back({"Content-Disposition", "attachment; filename=\"" + name + "\""});
     const fs::path stored = ctx.var_dir / rec->path;
-    require_recording_here(*rec);
+    require_recording_here(ctx, *rec);
     if (rec->format == format) {
       resp.body_file = stored;
       return resp;
@@ -162,7 +152,7 @@ void Service::Impl::add_recording_routes(const std::string& api) {
     if (!rec) throw not_found("recording", id);
     if (sessions->uses_recording(id) || calibrations->uses_recording(id))
       throw ApiError(409, "recording.in_use", "recording " + std::to_string(id) + " is used by a live session or a running calibration");
-    require_recording_here(*rec);  // its files go with its row, by the server that holds them
+    require_recording_here(ctx, *rec);  // its files go with its row, by the server that holds them
     store->delete_recording(id);
     std::error_code ec;
     for (const auto& f : recording_files(ctx.var_dir, *rec)) fs::remove(f, ec);

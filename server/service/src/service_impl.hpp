@@ -78,8 +78,6 @@ struct Service::Impl {
              std::vector<std::string> query = {}, std::optional<net::RouteOptions> options = std::nullopt);
 
   db::Subject require_subject(std::int64_t id);  // 404 subject.not_found
-  // 409 recording.elsewhere when another server's var directory holds the recording's files.
-  void require_recording_here(const db::Recording& rec);
 
   // The routes by resource, each in its routes_<resource>.cpp; api is "/api/v1".
   void add_routes();

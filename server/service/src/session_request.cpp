@@ -8,6 +8,7 @@
 #include "reach/eeg/raw_recording.hpp"
 #include "reach/service/api_util.hpp"
 #include "reach/service/auth.hpp"
+#include "reach/service/recordings.hpp"
 #include "reach/service/stream_input.hpp"
 #include "reach/service/views.hpp"
 #include "reach/sim/robot_factory.hpp"
@@ -51,6 +52,7 @@ std::vector<std::vector<Eigen::Vector2d>> parse_targets(const json& v, task::Tas
 std::unique_ptr<eeg::Source> recording_source(ServiceContext& ctx, std::int64_t recording_id, const eeg::Clock& clock) {
   const auto rec = ctx.store->recording(recording_id);
   if (!rec) throw ApiError(404, "recording.not_found", "no recording with id " + std::to_string(recording_id), "source.recording_id");
+  require_recording_here(ctx, *rec, "source.recording_id");
   const auto path = ctx.var_dir / rec->path;
   eeg::Recording data;
   if (rec->format == "reach-f32") data = eeg::load_raw(path);

@@ -61,6 +61,12 @@ def main(reach):
                       r.json()["error"]["owner"] == {"server_id": "station-a", "url": a.base},
                       "the recording's data through b: %d %s" % (r.status_code, r.text[:300]))
                 check(a.call("GET", data, op).status_code == 200, "a does not serve its own recording")
+                r = b.call("POST", "/api/v1/sessions", op, {
+                    "subject_id": subject["id"], "method": "proposed", "task": "single", "pace": "fast",
+                    "source": {"kind": "recording", "recording_id": cal["recording_id"]}})
+                check(r.status_code == 409 and r.json()["error"]["code"] == "recording.elsewhere" and
+                      r.json()["error"]["field"] == "source.recording_id",
+                      "a replay of a's recording on b: %d %s" % (r.status_code, r.text[:300]))
                 fast = b.call("POST", "/api/v1/sessions", op, {
                     "subject_id": subject["id"], "method": "proposed", "task": "single", "n_trials": 8,
                     "source": {"kind": "virtual"}, "pace": "fast", "seed": 5, "autostart": True}, expect=201).json()

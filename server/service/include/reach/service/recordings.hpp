@@ -37,6 +37,9 @@ inline constexpr int kAlert = 0x3040;            // label: kind and message
 
 // 507 recordings.full when the recordings the store knows use max_recordings_gib or more.
 void require_recording_space(ServiceContext& ctx);
+// 409 recording.elsewhere (error.owner: its server and public URL) when another server's var
+// directory holds the recording's files; `field` names the request field that chose it.
+void require_recording_here(ServiceContext& ctx, const db::Recording& rec, const std::string& field = "");
 
 class KeptRecording {
 public:
