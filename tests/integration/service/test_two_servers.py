@@ -3,7 +3,8 @@ the first bootstraps the admin token and the second does not; a subject created 
 through the first is used by a fast session on the second, whose trials the first lists; the
 calibration's recording is served by the first only (the second answers 409 recording.elsewhere); a
 realtime session of the second answers the first's control routes and WebSocket with 409
-session.elsewhere naming its owner's URL, and both list it with its owner; SIGKILL of the second
+session.elsewhere naming its owner's URL, and both list it with its owner; the WebSocket of a
+calibration running on the first is 409 on the second; SIGKILL of the second
 mid-trial: the first marks that trial and session aborted (steps kept) within 60 s, and its own
 session runs on.
 
@@ -98,6 +99,16 @@ def main(reach):
                     check(rt["id"] in listed, "%s does not list b's running session" % srv.base)
                     check(listed[rt["id"]]["owner"] == "station-b" and listed[rt["id"]]["owner_url"] == b.base,
                           "%s lists it with owner %s at %s" % (srv.base, listed[rt["id"]]["owner"], listed[rt["id"]]["owner_url"]))
+
+                # A calibration running on a: b sends its watchers to a.
+                other = a.create_subject(op, "C02")
+                running_cal = a.start_calibration(op, other["id"], 4, pace="realtime")
+                try:
+                    b.ws("/ws/calibrations/%d" % running_cal["id"], op).close()
+                    check(False, "b opened the WebSocket of a's running calibration")
+                except websocket.WebSocketBadStatusException as e:
+                    check(e.status_code == 409, "b's WebSocket answer for a's calibration: %s" % e)
+                a.ws("/ws/calibrations/%d" % running_cal["id"], op).close()
 
                 # a runs a session of its own meanwhile: it must survive b's death.
                 own = realtime_session(a, op, subject["id"], 9)
