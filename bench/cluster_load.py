@@ -13,7 +13,6 @@ client saw must be in the store, and each server's resident memory is printed be
 after."""
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import threading
@@ -21,51 +20,9 @@ import time
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 sys.path.insert(0, os.path.join(ROOT, "tests", "integration", "service"))
-from reach_service import LIVE, Server, wait_for  # noqa: E402
+from reach_service import LIVE, PrivatePostgreSQL, Server  # noqa: E402
 
 N_FAST = int(os.environ.get("REACH_CLUSTER_FAST", "20"))
-PG_SCRIPT = os.path.join(ROOT, "tests", "support", "pg_test_server.sh")
-
-
-class PostgreSQL:
-    """A throw-away PostgreSQL server (durable) and a database on it."""
-
-    def __init__(self):
-        self.state = tempfile.mktemp(prefix="reach-cluster-pg-", suffix=".state")
-
-    def __enter__(self):
-        r = subprocess.run(["bash", PG_SCRIPT, "start", self.state, str(os.getpid())], capture_output=True, text=True,
-                           env=dict(os.environ, REACH_PG_DURABLE="1"))
-        fields = self.fields()
-        if r.returncode != 0 or "url" not in fields:
-            raise RuntimeError("no PostgreSQL server: %s" % (fields.get("error") or r.stderr.strip()))
-        self.admin_url = fields["url"]
-        self.base = fields["base"]
-        subprocess.run(["psql", self.admin_url, "-q", "-c", "CREATE DATABASE reach_cluster"], check=True, capture_output=True)
-        slash = self.admin_url.index("/", self.admin_url.index("://") + 3)
-        q = self.admin_url.find("?", slash)
-        self.url = self.admin_url[:slash + 1] + "reach_cluster" + ("" if q < 0 else self.admin_url[q:])
-        return self
-
-    def fields(self):
-        try:
-            with open(self.state) as f:
-                return dict(line.rstrip("\n").split("=", 1) for line in f if "=" in line)
-        except OSError:
-            return {}
-
-    def restart(self):
-        """pg_ctl restart: every connection is cut; the servers must reconnect."""
-        bindir = sorted(d for d in os.listdir("/usr/lib/postgresql"))[-1]
-        pg_ctl = "/usr/lib/postgresql/%s/bin/pg_ctl" % bindir
-        as_server = ["runuser", "-u", "postgres", "--"] if os.getuid() == 0 else []
-        # Without -o, pg_ctl restarts with the options the server was started with.
-        subprocess.run(as_server + [pg_ctl, "-D", os.path.join(self.base, "data"), "-l", os.path.join(self.base, "server.log"),
-                                    "-m", "fast", "-w", "restart"], check=True, capture_output=True)
-
-    def __exit__(self, *exc):
-        subprocess.run(["bash", PG_SCRIPT, "stop", self.state], capture_output=True)
-        return False
 
 
 def stored_steps(srv, tok, session_id):
@@ -164,7 +121,7 @@ def soak_restart(pg, servers, tok, subject_id):
     rss_before = [srv.memory_kib() for srv in servers]
     time.sleep(8)
     t_restart = time.time()
-    pg.restart()
+    pg.restart_server()
     print("cluster_restart_pg_restart: %.1f s" % (time.time() - t_restart))
     resumed, ended = 0, {}
     deadline = time.time() + 300
@@ -214,7 +171,7 @@ def main(reach):
             with Server(reach, var_dir=var, extra_args=["--max-live-sessions", "64"]) as one:
                 subject, _ = one.calibrated_subject(one.admin, "CL1", 1)
                 run_fast([one], one.admin, subject["id"], "sqlite_1")
-        with PostgreSQL() as pg, station(tmp, pg, "station-a") as a:
+        with PrivatePostgreSQL(durable=True) as pg, station(tmp, pg, "station-a") as a:
             with station(tmp, pg, "station-b", a.admin) as b:
                 subject, _ = a.calibrated_subject(a.admin, "CL2", 1)
                 if restart:

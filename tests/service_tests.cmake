@@ -26,3 +26,8 @@ add_test(NAME service.two_servers
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/service/test_two_servers.py $<TARGET_FILE:reach>)
 set_tests_properties(service.two_servers PROPERTIES LABELS "integration" TIMEOUT 600 COST 30
                      FIXTURES_REQUIRED db_postgresql ENVIRONMENT REACH_TEST_PG_STATE=${REACH_PG_TEST_STATE})
+# The PostgreSQL server stopped and started again under a realtime session (a server of the
+# test's own: the fixture's is shared).
+add_test(NAME service.postgresql_outage
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/integration/service/test_postgresql_outage.py $<TARGET_FILE:reach>)
+set_tests_properties(service.postgresql_outage PROPERTIES LABELS "integration" TIMEOUT 600 COST 20)

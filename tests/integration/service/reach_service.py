@@ -4,8 +4,10 @@ start it on a free port with its own database, talk REST (requests) and WebSocke
 with a signal. `with Server(reach) as srv:` owns the process; its methods do the set-up steps
 the tests share (tokens, subjects, calibrations, waiting for a state)."""
 import contextlib
+import glob
 import json
 import os
+import shlex
 import shutil
 import signal
 import sqlite3
@@ -301,6 +303,56 @@ def fresh_postgresql_database(prefix):
     slash = url.index("/", url.index("://") + 3)
     q = url.find("?", slash)
     return url[:slash + 1] + name + ("" if q < 0 else url[q:])
+
+
+class PrivatePostgreSQL:
+    """A PostgreSQL server of the caller's own (tests/support/pg_test_server.sh), with a database
+    "reach" on it (self.url), for a test or benchmark that stops, starts or restarts it: the
+    fixture's server, which other tests use at the same time, is left alone. durable: fsync on."""
+
+    SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "support", "pg_test_server.sh")
+
+    def __init__(self, durable=False):
+        self.durable = durable
+        self.state = tempfile.mktemp(prefix="reach-private-pg-", suffix=".state")
+
+    def __enter__(self):
+        env = dict(os.environ, REACH_PG_DURABLE="1" if self.durable else "0")
+        r = subprocess.run(["bash", self.SCRIPT, "start", self.state, str(os.getpid())], capture_output=True, text=True,
+                           env=env)
+        with open(self.state) as f:
+            fields = dict(line.rstrip("\n").split("=", 1) for line in f if "=" in line)
+        check(r.returncode == 0 and "url" in fields, "no PostgreSQL server: %s" % (fields.get("error") or r.stderr.strip()))
+        self.base = fields["base"]
+        admin = fields["url"]
+        r = subprocess.run(["psql", admin, "-q", "-c", "CREATE DATABASE reach"], capture_output=True, text=True)
+        check(r.returncode == 0, "CREATE DATABASE reach: %s" % r.stderr)
+        self.url = admin.replace("/postgres?", "/reach?", 1)
+        with open(os.path.join(self.base, "data", "postmaster.opts")) as f:
+            self.options = shlex.split(f.read())[1:]  # the server's command line, without the binary
+        return self
+
+    def __exit__(self, *exc):
+        subprocess.run(["bash", self.SCRIPT, "stop", self.state], capture_output=True)
+        return False
+
+    def _pg_ctl(self, *args):
+        # The newest installed server, as pg_test_server.sh picks it.
+        bindir = max(glob.glob("/usr/lib/postgresql/*/bin"), key=lambda d: int(d.split("/")[-2].split(".")[0]))
+        as_server = ["runuser", "-u", "postgres", "--"] if os.getuid() == 0 else []
+        r = subprocess.run(as_server + [os.path.join(bindir, "pg_ctl"), "-D", os.path.join(self.base, "data"), "-w"]
+                           + list(args), capture_output=True, text=True)
+        check(r.returncode == 0, "pg_ctl %s: %s" % (" ".join(args), r.stderr or r.stdout))
+
+    def stop_server(self):
+        """Every connection is cut and the socket goes: the database is away."""
+        self._pg_ctl("-m", "fast", "stop")
+
+    def start_server(self):
+        self._pg_ctl("-l", os.path.join(self.base, "server.log"), "-o", shlex.join(self.options), "start")
+
+    def restart_server(self):
+        self._pg_ctl("-l", os.path.join(self.base, "server.log"), "-m", "fast", "restart")
 
 
 @contextlib.contextmanager
