@@ -134,31 +134,34 @@ void BM_CausalFilter256(benchmark::State& state) {
   }
 }
 
-// CCA of a 9 × 512 window against 4 frequencies × 5 harmonics (precomputed bases).
-void BM_CcaCorrelations(benchmark::State& state) {
+// One iteration per filtered window in turn: f(refs, window, i) with the decoder's references,
+// its result kept from the optimiser.
+template <class F> void over_windows(benchmark::State& state, F f) {
   const OnlineDecoderParams p;
   const auto& windows = filtered_windows();
   const CcaReferenceSet refs(p.frequencies_hz, p.n_harmonics, 2 * kChunk, p.srate_hz);
   std::size_t next = 0;
   for (auto _ : state) {
-    Eigen::VectorXd rho = refs.correlations(windows[next]);
+    auto out = f(refs, windows[next], next);
     next = (next + 1) % windows.size();
-    benchmark::DoNotOptimize(rho.data());
+    benchmark::DoNotOptimize(out);
     benchmark::ClobberMemory();
   }
 }
 
+// CCA of a 9 × 512 window against 4 frequencies × 5 harmonics (precomputed bases).
+void BM_CcaCorrelations(benchmark::State& state) {
+  over_windows(state, [](const CcaReferenceSet& refs, const Eigen::MatrixXd& w, std::size_t) {
+    return refs.correlations(w);
+  });
+}
+
 // Mean PSD over 9 channels at one frequency of a 512-sample window (the α feature).
 void BM_MeanPsd(benchmark::State& state) {
-  const OnlineDecoderParams p;
-  const auto& windows = filtered_windows();
-  const CcaReferenceSet refs(p.frequencies_hz, p.n_harmonics, 2 * kChunk, p.srate_hz);
-  std::size_t next = 0;
-  for (auto _ : state) {
-    double alpha = refs.mean_psd(windows[next], static_cast<int>(next % p.frequencies_hz.size()));
-    next = (next + 1) % windows.size();
-    benchmark::DoNotOptimize(alpha);
-  }
+  const int n_freqs = static_cast<int>(OnlineDecoderParams{}.frequencies_hz.size());
+  over_windows(state, [n_freqs](const CcaReferenceSet& refs, const Eigen::MatrixXd& w, std::size_t i) {
+    return refs.mean_psd(w, static_cast<int>(i) % n_freqs);
+  });
 }
 
 // Offline preprocessing of one epoch: zero-phase 10th-order 12 Hz high-pass at 256 Hz, 8 × 1024.

@@ -50,6 +50,19 @@ RunningWork start_work(Store& s, std::int64_t subject_id) {
   return w;
 }
 
+// Two registered servers "a" and "b" on the target, and a subject.
+struct TwoServers {
+  std::unique_ptr<Store> a, b;
+  Subject subject;
+};
+TwoServers two_servers(const std::string& target) {
+  TwoServers t{open_as(target, "a"), open_as(target, "b"), {}};
+  t.a->register_server("");
+  t.b->register_server("");
+  t.subject = t.a->insert_subject("S01", "");
+  return t;
+}
+
 }  // namespace
 
 TEST_P(StoreTest, Servers_RegisterHeartbeatAndUnregister) {
@@ -147,11 +160,7 @@ TEST_P(StoreTest, RecoverSilentServers_EndsTheSilentServersWorkOnceAndKeepsItsSt
 }
 
 TEST_P(StoreTest, RecoverSilentServers_LeavesServersThatHeartbeat) {
-  auto a = open_as(file, "a");
-  auto b = open_as(file, "b");
-  a->register_server("");
-  b->register_server("");
-  const auto subj = a->insert_subject("S01", "");
+  auto [a, b, subj] = two_servers(file);
   const RunningWork w = start_work(*a, subj.id);
   for (int i = 0; i < 5; ++i) {
     std::this_thread::sleep_for(20ms);
@@ -162,11 +171,7 @@ TEST_P(StoreTest, RecoverSilentServers_LeavesServersThatHeartbeat) {
 }
 
 TEST_P(StoreTest, Open_WithServerId_EndsOnlyItsOwnAndUnownedWork) {
-  auto a = open_as(file, "a");
-  auto b = open_as(file, "b");
-  a->register_server("");
-  b->register_server("");
-  const auto subj = a->insert_subject("S01", "");
+  auto [a, b, subj] = two_servers(file);
   const RunningWork mine = start_work(*a, subj.id);
   const RunningWork theirs = start_work(*b, subj.id);
   auto gone = open_as(file, "gone");  // a server that has no row (declared dead meanwhile)

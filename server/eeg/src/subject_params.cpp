@@ -14,38 +14,52 @@ const std::vector<std::string>& virtual_channel_names() {
   return n;
 }
 
+namespace {
+
+// Each scalar parameter with its allowed range.
+struct Range {
+  const char* name;
+  double SubjectParams::*member;
+  double lo, hi;
+};
+constexpr Range kRanges[] = {
+    {"ssvep_uv", &SubjectParams::ssvep_uv, 0.0, 1000.0},
+    {"harmonic_decay", &SubjectParams::harmonic_decay, 0.0, 1.0},
+    {"brightness_ratio", &SubjectParams::brightness_ratio, 1.0, 10.0},
+    {"latency_s", &SubjectParams::latency_s, 0.0, 1.0},
+    {"buildup_s", &SubjectParams::buildup_s, 1e-3, 1.0},
+    {"peripheral_gain", &SubjectParams::peripheral_gain, 0.0, 1.0},
+    {"pink_uv", &SubjectParams::pink_uv, 0.0, 1000.0},
+    {"spatial_corr_cm", &SubjectParams::spatial_corr_cm, 0.1, 100.0},
+    {"alpha_uv", &SubjectParams::alpha_uv, 0.0, 1000.0},
+    {"alpha_hz", &SubjectParams::alpha_hz, 1.0, 40.0},
+    {"alpha_bandwidth_hz", &SubjectParams::alpha_bandwidth_hz, 0.05, 10.0},
+    {"alpha_modulation", &SubjectParams::alpha_modulation, 0.0, 2.0},
+    {"ssvep_modulation", &SubjectParams::ssvep_modulation, 0.0, 2.0},
+    {"ssvep_modulation_hz", &SubjectParams::ssvep_modulation_hz, 1e-3, 10.0},
+    {"mains_uv", &SubjectParams::mains_uv, 0.0, 1000.0},
+    {"mains_hz", &SubjectParams::mains_hz, 1.0, 1000.0},
+    {"sensor_uv", &SubjectParams::sensor_uv, 0.0, 1000.0},
+    {"blink_rate_hz", &SubjectParams::blink_rate_hz, 0.0, 10.0},
+    {"blink_uv", &SubjectParams::blink_uv, 0.0, 10000.0},
+    {"muscle_rate_hz", &SubjectParams::muscle_rate_hz, 0.0, 10.0},
+    {"muscle_uv", &SubjectParams::muscle_uv, 0.0, 10000.0},
+    {"lapse_rate_hz", &SubjectParams::lapse_rate_hz, 0.0, 10.0},
+    {"lapse_duration_s", &SubjectParams::lapse_duration_s, 1e-3, 60.0},
+    {"lapse_gain", &SubjectParams::lapse_gain, 0.0, 1.0},
+    {"reaction_time_s", &SubjectParams::reaction_time_s, 0.0, 10.0},
+    {"gaze_switch_s", &SubjectParams::gaze_switch_s, 0.0, 10.0},
+    {"near_threshold_px", &SubjectParams::near_threshold_px, 0.0, 10000.0},
+};
+
+}  // namespace
+
 void validate(const SubjectParams& p) {
-  require_within("ssvep_uv", p.ssvep_uv, 0.0, 1000.0);
   require_within("n_harmonics", p.n_harmonics, 1, 10);
   require(p.harmonic_phase_rad.size() >= static_cast<std::size_t>(p.n_harmonics),
           "harmonic_phase_rad", std::to_string(p.harmonic_phase_rad.size()) + " phases",
           "at least n_harmonics = " + std::to_string(p.n_harmonics));
-  require_within("harmonic_decay", p.harmonic_decay, 0.0, 1.0);
-  require_within("brightness_ratio", p.brightness_ratio, 1.0, 10.0);
-  require_within("latency_s", p.latency_s, 0.0, 1.0);
-  require_within("buildup_s", p.buildup_s, 1e-3, 1.0);
-  require_within("peripheral_gain", p.peripheral_gain, 0.0, 1.0);
-  require_within("pink_uv", p.pink_uv, 0.0, 1000.0);
-  require_within("spatial_corr_cm", p.spatial_corr_cm, 0.1, 100.0);
-  require_within("alpha_uv", p.alpha_uv, 0.0, 1000.0);
-  require_within("alpha_hz", p.alpha_hz, 1.0, 40.0);
-  require_within("alpha_bandwidth_hz", p.alpha_bandwidth_hz, 0.05, 10.0);
-  require_within("alpha_modulation", p.alpha_modulation, 0.0, 2.0);
-  require_within("ssvep_modulation", p.ssvep_modulation, 0.0, 2.0);
-  require_within("ssvep_modulation_hz", p.ssvep_modulation_hz, 1e-3, 10.0);
-  require_within("mains_uv", p.mains_uv, 0.0, 1000.0);
-  require_within("mains_hz", p.mains_hz, 1.0, 1000.0);
-  require_within("sensor_uv", p.sensor_uv, 0.0, 1000.0);
-  require_within("blink_rate_hz", p.blink_rate_hz, 0.0, 10.0);
-  require_within("blink_uv", p.blink_uv, 0.0, 10000.0);
-  require_within("muscle_rate_hz", p.muscle_rate_hz, 0.0, 10.0);
-  require_within("muscle_uv", p.muscle_uv, 0.0, 10000.0);
-  require_within("lapse_rate_hz", p.lapse_rate_hz, 0.0, 10.0);
-  require_within("lapse_duration_s", p.lapse_duration_s, 1e-3, 60.0);
-  require_within("lapse_gain", p.lapse_gain, 0.0, 1.0);
-  require_within("reaction_time_s", p.reaction_time_s, 0.0, 10.0);
-  require_within("gaze_switch_s", p.gaze_switch_s, 0.0, 10.0);
-  require_within("near_threshold_px", p.near_threshold_px, 0.0, 10000.0);
+  for (const Range& r : kRanges) require_within(r.name, p.*r.member, r.lo, r.hi);
 }
 
 SubjectParams cohort_subject(std::uint64_t subject_seed, const CohortSpec& spec) {

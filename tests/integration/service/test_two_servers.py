@@ -29,6 +29,17 @@ def running_trial(srv, token, session_id, timeout_s=30):
                     timeout_s, "a running trial of session %d on %s" % (session_id, srv.base))[0]
 
 
+def check_ws_elsewhere(elsewhere, owner, path, token):
+    """The WebSocket at `path` is refused 409 by the server that does not run it and opens on
+    its owner."""
+    try:
+        elsewhere.ws(path, token).close()
+        check(False, "%s opened %s, which %s runs" % (elsewhere.base, path, owner.base))
+    except websocket.WebSocketBadStatusException as e:
+        check(e.status_code == 409, "%s answered %s with %s" % (elsewhere.base, path, e))
+    owner.ws(path, token).close()
+
+
 def main(reach):
     url = fresh_postgresql_database("reach_two_servers")
     with scratch_dir("reach-two-servers-") as tmp:
@@ -88,12 +99,7 @@ def main(reach):
                     r.status_code, err))
                 check(err["owner"] == {"server_id": "station-b", "url": b.base},
                       "the owner named: %s (b is %s)" % (err["owner"], b.base))
-                try:
-                    a.ws("/ws/sessions/%d" % rt["id"], op).close()
-                    check(False, "a opened the WebSocket of b's session")
-                except websocket.WebSocketBadStatusException as e:
-                    check(e.status_code == 409, "a's WebSocket answer: %s" % e)
-                b.ws("/ws/sessions/%d" % rt["id"], op).close()
+                check_ws_elsewhere(a, b, "/ws/sessions/%d" % rt["id"], op)
                 for srv in (a, b):
                     listed = {s["id"]: s for s in srv.call("GET", "/api/v1/sessions", op, params={"state": "running"}).json()["items"]}
                     check(rt["id"] in listed, "%s does not list b's running session" % srv.base)
@@ -103,12 +109,7 @@ def main(reach):
                 # A calibration running on a: b sends its watchers to a.
                 other = a.create_subject(op, "C02")
                 running_cal = a.start_calibration(op, other["id"], 4, pace="realtime")
-                try:
-                    b.ws("/ws/calibrations/%d" % running_cal["id"], op).close()
-                    check(False, "b opened the WebSocket of a's running calibration")
-                except websocket.WebSocketBadStatusException as e:
-                    check(e.status_code == 409, "b's WebSocket answer for a's calibration: %s" % e)
-                a.ws("/ws/calibrations/%d" % running_cal["id"], op).close()
+                check_ws_elsewhere(b, a, "/ws/calibrations/%d" % running_cal["id"], op)
 
                 # a runs a session of its own meanwhile: it must survive b's death.
                 own = realtime_session(a, op, subject["id"], 9)
