@@ -91,22 +91,16 @@ namespace {
 bool live_state(const std::string& state) { return state == "created" || state == "running" || state == "paused"; }
 }  // namespace
 
-json SessionManager::owner_json(const db::Session& s) {
-  // The owner's URL while the owner's row lives (it heartbeats); null once it is gone.
-  json url = nullptr;
-  if (s.owner) {
-    if (*s.owner == ctx_.server_id) {
-      if (const auto me = ctx_.store->server(*s.owner)) url = me->public_url;
-    } else if (live_state(s.state)) {
-      if (const auto other = ctx_.store->server(*s.owner)) url = other->public_url;
-    }
-  }
-  return url;
+json SessionManager::owner_url(const db::Session& s) {
+  // Only a live session has somewhere to be reached, and only while its owner's row lives.
+  if (!s.owner || !live_state(s.state)) return nullptr;
+  const auto owner = ctx_.store->server(*s.owner);
+  return owner ? json(owner->public_url) : json(nullptr);
 }
 
 void SessionManager::require_not_elsewhere(const db::Session& s) {
   if (!s.owner || *s.owner == ctx_.server_id || !live_state(s.state)) return;
-  const json url = owner_json(s);
+  const json url = owner_url(s);
   throw ApiError(409, "session.elsewhere",
                  "session " + std::to_string(s.id) + " runs on server " + *s.owner +
                      (url.is_string() ? " at " + url.get<std::string>() : std::string(" (not heartbeating now)")) +
@@ -126,7 +120,7 @@ json SessionManager::session_json(const db::Session& s) {
             {"ended_utc", opt(s.ended_utc)},
             {"recording_id", opt(s.recording_id)},
             {"owner", opt(s.owner)},
-            {"owner_url", owner_json(s)},
+            {"owner_url", owner_url(s)},
             {"ws", "/ws/sessions/" + std::to_string(s.id)}};
   json counts = {{"trials_done", 0}, {"hits", 0}, {"failures", 0}, {"steps", 0},
                  {"current_trial", -1}, {"current_attempt", 0}, {"t_s", 0.0}};

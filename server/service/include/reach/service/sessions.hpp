@@ -70,7 +70,8 @@ private:
   // 409 session.elsewhere when the stored session is live on another server, naming its owner
   // and the owner's public URL.
   void require_not_elsewhere(const db::Session& s);
-  nlohmann::json owner_json(const db::Session& s);
+  // The owner's public URL while the session is live and its owner heartbeats; else null.
+  nlohmann::json owner_url(const db::Session& s);
   // 409 when the real robot is in use, 429 beyond max_live_sessions.
   void admit(const SessionRequest& r);
   // The loop thread's role; a fast session's loop takes turns on the fast gate.
