@@ -1,5 +1,7 @@
 #include "reach/service/calibrations.hpp"
 
+#include "cluster.hpp"
+
 #include <filesystem>
 #include <fstream>
 
@@ -266,12 +268,8 @@ std::vector<std::string> CalibrationManager::greeting(std::int64_t id, const std
   const auto rec = ctx_.store->calibration(id);
   if (!job && rec && rec->status == "running" && rec->owner && *rec->owner != ctx_.server_id) {
     // Its progress is published by the server that runs it.
-    const auto owner = ctx_.store->server(*rec->owner);
-    const json url = owner ? json(owner->public_url) : json(nullptr);
-    throw ApiError(409, "calibration.elsewhere",
-                   "calibration " + std::to_string(id) + " runs on server " + *rec->owner +
-                       (owner ? " at " + owner->public_url : std::string(" (not heartbeating now)")) + ": watch it there")
-        .with("owner", {{"server_id", *rec->owner}, {"url", url}});
+    throw elsewhere(*ctx_.store, "calibration.elsewhere", "calibration " + std::to_string(id) + " runs on", *rec->owner,
+                    "watch it there");
   }
   json hello = base_hello(role, rec ? rec->request.value("pace", "realtime") : "realtime");
   hello["calibration_id"] = id;

@@ -57,6 +57,17 @@ std::string resolve_public_url(const ServeConfig& config, std::uint16_t port) {
   return "http://" + host + ":" + std::to_string(port);
 }
 
+ApiError elsewhere(db::Store& store, const std::string& code, const std::string& what, const std::string& owner,
+                   const std::string& hint, const std::string& field) {
+  const auto row = store.server(owner);
+  const json url = row ? json(row->public_url) : json(nullptr);
+  return ApiError(409, code,
+                  what + " server " + owner + (row ? " at " + row->public_url : std::string(" (not heartbeating now)")) +
+                      ": " + hint,
+                  field)
+      .with("owner", {{"server_id", owner}, {"url", url}});
+}
+
 Cluster::Cluster(ServiceContext& ctx, TokenAuth& auth, std::function<void(const std::string&)> on_lost)
     : ctx_(ctx), auth_(auth), on_lost_(std::move(on_lost)) {}
 

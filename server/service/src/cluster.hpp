@@ -9,6 +9,7 @@
 #include <string>
 #include <thread>
 
+#include "reach/service/api_util.hpp"
 #include "reach/service/auth.hpp"
 #include "reach/service/config.hpp"
 #include "reach/service/context.hpp"
@@ -21,6 +22,12 @@ namespace reach::service {
 std::string resolve_server_id(const ServeConfig& config, const std::filesystem::path& var_dir);
 // config.public_url, else http://<bind address, or the host name when bound to all>:<port>.
 std::string resolve_public_url(const ServeConfig& config, std::uint16_t port);
+
+// The 409 for what another server runs or keeps: code (session.elsewhere, ...), the message
+// "<what> <verb> server <owner> at <its public URL>: <hint>", and error.owner = {server_id, url}
+// (url null once the owner no longer heartbeats).
+ApiError elsewhere(db::Store& store, const std::string& code, const std::string& what, const std::string& owner,
+                   const std::string& hint, const std::string& field = "");
 
 class Cluster {
 public:

@@ -1,5 +1,7 @@
 #include "reach/service/recordings.hpp"
 
+#include "cluster.hpp"
+
 #include <filesystem>
 
 #include "reach/core/errors.hpp"
@@ -13,13 +15,8 @@ using nlohmann::json;
 
 void require_recording_here(ServiceContext& ctx, const db::Recording& rec, const std::string& field) {
   if (!rec.owner || *rec.owner == ctx.server_id) return;
-  const auto owner = ctx.store->server(*rec.owner);
-  const nlohmann::json url = owner ? nlohmann::json(owner->public_url) : nlohmann::json(nullptr);
-  throw ApiError(409, "recording.elsewhere",
-                 "the files of recording " + std::to_string(rec.id) + " are kept by server " + *rec.owner +
-                     (owner ? " at " + owner->public_url : std::string(" (not heartbeating now)")) + ": use it there",
-                 field)
-      .with("owner", {{"server_id", *rec.owner}, {"url", url}});
+  throw elsewhere(*ctx.store, "recording.elsewhere", "the files of recording " + std::to_string(rec.id) + " are kept by",
+                  *rec.owner, "use it there", field);
 }
 
 void require_recording_space(ServiceContext& ctx) {

@@ -2,6 +2,7 @@
 
 #include <chrono>
 
+#include "cluster.hpp"
 #include "live_session.hpp"
 #include "reach/eeg/raw_recording.hpp"
 #include "reach/service/api_util.hpp"
@@ -100,12 +101,8 @@ json SessionManager::owner_url(const db::Session& s) {
 
 void SessionManager::require_not_elsewhere(const db::Session& s) {
   if (!s.owner || *s.owner == ctx_.server_id || !live_state(s.state)) return;
-  const json url = owner_url(s);
-  throw ApiError(409, "session.elsewhere",
-                 "session " + std::to_string(s.id) + " runs on server " + *s.owner +
-                     (url.is_string() ? " at " + url.get<std::string>() : std::string(" (not heartbeating now)")) +
-                     ": control and watch it there")
-      .with("owner", {{"server_id", *s.owner}, {"url", url}});
+  throw elsewhere(*ctx_.store, "session.elsewhere", "session " + std::to_string(s.id) + " runs on", *s.owner,
+                  "control and watch it there");
 }
 
 json SessionManager::session_json(const db::Session& s) {
