@@ -115,7 +115,8 @@ TEST_P(StoreTest, RecoverSilentServers_EndsTheSilentServersWorkOnceAndKeepsItsSt
   const auto lost_exp = dead->insert_experiment(json::object());
   const RunningWork alive = start_work(*b, subj.id);
 
-  std::this_thread::sleep_for(60ms);
+  // "dead" has been silent for 300 ms; b and c beat just before they sweep with a 200 ms limit.
+  std::this_thread::sleep_for(300ms);
   ASSERT_TRUE(b->heartbeat());
   ASSERT_TRUE(c->heartbeat());
   // b and c sweep at once: only one of them recovers the dead server.
@@ -123,11 +124,11 @@ TEST_P(StoreTest, RecoverSilentServers_EndsTheSilentServersWorkOnceAndKeepsItsSt
   std::atomic<bool> go{false};
   std::thread tb([&] {
     while (!go) std::this_thread::yield();
-    by_b = b->recover_silent_servers(40ms);
+    by_b = b->recover_silent_servers(200ms);
   });
   std::thread tc([&] {
     while (!go) std::this_thread::yield();
-    by_c = c->recover_silent_servers(40ms);
+    by_c = c->recover_silent_servers(200ms);
   });
   go = true;
   tb.join();
@@ -156,7 +157,12 @@ TEST_P(StoreTest, RecoverSilentServers_EndsTheSilentServersWorkOnceAndKeepsItsSt
   EXPECT_EQ(b->trial(alive.trial.id)->status, "running");
   EXPECT_FALSE(dead->heartbeat());
   ASSERT_EQ(b->servers().size(), 2u);
-  EXPECT_TRUE(b->recover_silent_servers(40ms).empty()) << "b and c heartbeat no more, but b never sweeps itself";
+  // Silent in their turn, b and c: b's sweep finds c, never itself.
+  std::this_thread::sleep_for(300ms);
+  const auto later = b->recover_silent_servers(200ms);
+  ASSERT_EQ(later.size(), 1u);
+  EXPECT_EQ(later[0].server.id, "c");
+  EXPECT_EQ(later[0].recovered.sessions_aborted, 0);
 }
 
 TEST_P(StoreTest, RecoverSilentServers_LeavesServersThatHeartbeat) {
