@@ -1,5 +1,6 @@
 """Two `reach serve` processes, two stations, on one PostgreSQL database of the tests' fixture:
-the first bootstraps the admin token and the second does not; a subject created and calibrated
+the first bootstraps the admin token and the second does not; tokens issued by one are good on the
+other at once, and a revocation counts there within seconds; a subject created and calibrated
 through the first is used by a fast session on the second, whose trials the first lists; the
 calibration's recording is served by the first only (the second answers 409 recording.elsewhere); a
 realtime session of the second answers the first's control routes and WebSocket with 409
@@ -59,9 +60,17 @@ def main(reach):
                 check(not os.path.exists(os.path.join(b.var, "admin.token")), "station-b made a second admin token")
                 me = b.call("GET", "/api/v1/me", tok, expect=200).json()
                 check(me["role"] == "admin" and me["server_id"] == "station-b", "b's /me: %s" % me)
-                # A token issued by b is good on a at once.
+                # A token issued by b is good on a at once; revoked on b, a refuses it within a
+                # heartbeat or two.
                 op = b.token(tok, "operator", "bench b")
                 check(a.call("GET", "/api/v1/me", op).status_code == 200, "a refuses b's new token")
+                short = b.call("POST", "/api/v1/tokens", tok, {"role": "supervisor", "label": "short"}, expect=201).json()
+                check(a.call("GET", "/api/v1/me", short["token"]).status_code == 200, "a refuses b's second token")
+                b.call("DELETE", "/api/v1/tokens/%d" % short["id"], tok, expect=204)
+                revoked = time.time()
+                wait_for(lambda: a.call("GET", "/api/v1/me", short["token"]).status_code == 401, 10,
+                         "a to refuse the token b revoked")
+                print("a refused the token b revoked after %.1f s" % (time.time() - revoked))
 
                 # Calibrated through a, used by a fast session on b; a lists its trials.
                 subject, cal = a.calibrated_subject(op, "C01", 3)
