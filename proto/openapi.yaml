@@ -1094,6 +1094,11 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: '`session.elsewhere`: the session runs on another server sharing the database; `error.owner` names it and its public URL.'
+          content:
+            application/json:
+              schema: {$ref: 'schemas/error.json'}
         '429': {$ref: '#/components/responses/RateLimited'}
         '503': {$ref: '#/components/responses/Unavailable'}
 
@@ -1117,6 +1122,11 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: '`calibration.elsewhere`: the calibration runs on another server sharing the database; `error.owner` names it and its public URL.'
+          content:
+            application/json:
+              schema: {$ref: 'schemas/error.json'}
         '429': {$ref: '#/components/responses/RateLimited'}
         '503': {$ref: '#/components/responses/Unavailable'}
 
@@ -1140,6 +1150,11 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: '`experiment.elsewhere`: the experiment runs on another server sharing the database; `error.owner` names it and its public URL.'
+          content:
+            application/json:
+              schema: {$ref: 'schemas/error.json'}
         '429': {$ref: '#/components/responses/RateLimited'}
         '503': {$ref: '#/components/responses/Unavailable'}
 

@@ -1,5 +1,7 @@
 #include "reach/service/experiments.hpp"
 
+#include "cluster.hpp"
+
 #include <chrono>
 #include <map>
 #include <set>
@@ -156,6 +158,9 @@ json ExperimentManager::create(const json& body) {
 
 std::vector<std::string> ExperimentManager::greeting(std::int64_t id, const std::string& role) {
   const auto rec = ctx_.store->experiment(id);
+  if (rec && rec->status == "running" && rec->owner && *rec->owner != ctx_.server_id)
+    throw elsewhere(*ctx_.store, "experiment.elsewhere", "experiment " + std::to_string(id) + " runs on", *rec->owner,
+                    "watch it there");  // its progress is published by the server that runs it
   json hello = base_hello(role, "fast");
   hello["experiment_id"] = id;
   hello["status"] = rec ? rec->status : "failed";
