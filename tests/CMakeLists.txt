@@ -1,6 +1,15 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Under the sanitizers the test programs themselves compile at -O0: they are instrumented as
+# much (more: nothing is optimised away), the code under test keeps the preset's -O1, and the
+# compile of a test file takes about half as long.
+function(reach_sanitized_test_code target)
+  if(REACH_SANITIZE OR REACH_SANITIZE_THREAD)
+    target_compile_options(${target} PRIVATE -O0)
+  endif()
+endfunction()
+
 # reach_test(NAME SOURCES... LIBS... LABELS...): one gtest binary, its cases
 # discovered into CTest with the given labels (unit, integration, needs_data, slow).
 # COST: the seconds a slow binary's tests take, so that `ctest -j` starts them first on a fresh
@@ -10,6 +19,7 @@ function(reach_test name)
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  reach_sanitized_test_code(${name})
   target_compile_definitions(${name} PRIVATE
     REACH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     REACH_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")

@@ -4,6 +4,7 @@ find_package(Threads REQUIRED)
 # The blocking test client (Beast); the app's tests link it too.
 add_library(reach_net_test_client STATIC support/net_test_client.cpp)
 target_include_directories(reach_net_test_client PUBLIC support)
+reach_sanitized_test_code(reach_net_test_client)
 target_link_libraries(reach_net_test_client PUBLIC reach_net Boost::system Threads::Threads)
 
 reach_test(test_net_util
