@@ -20,7 +20,7 @@ import time
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 sys.path.insert(0, os.path.join(ROOT, "tests", "integration", "service"))
-from reach_service import LIVE, PrivatePostgreSQL, Server  # noqa: E402
+from reach_service import LIVE, PrivatePostgreSQL, Server, station  # noqa: E402
 
 N_FAST = int(os.environ.get("REACH_CLUSTER_FAST", "20"))
 
@@ -77,16 +77,6 @@ def run_fast(servers, tok, subject_id, label):
     print("cluster_%s_not_finished: %d" % (label, not_finished))
     print("cluster_%s_errors: %d%s" % (label, len(errors), (" (%s)" % errors[0]) if errors else ""))
     print("cluster_%s_steps_stored: %d of %d counted%s" % (label, stored, counted, "" if stored == counted else " (LOST)"))
-
-
-def station(tmp, pg, name, admin=None):
-    var = os.path.join(tmp, name)
-    os.makedirs(var)
-    srv = Server(reach_binary[0], var_dir=var, admin=admin, extra_args=[
-        "--var", var, "--server-id", name, "--max-live-sessions", "64", "--operator-absent-s", "0",
-        "--stimulus-timeout-s", "0"])
-    srv.db = pg.url
-    return srv
 
 
 def soak_restart(pg, servers, tok, subject_id):
@@ -158,11 +148,7 @@ def soak_restart(pg, servers, tok, subject_id):
         print("cluster_restart_rss_%s: %.1f -> %.1f MiB" % (os.path.basename(srv.var), before / 1024.0, after / 1024.0))
 
 
-reach_binary = [None]
-
-
 def main(reach):
-    reach_binary[0] = reach
     restart = os.environ.get("REACH_CLUSTER_RESTART") == "1"
     with tempfile.TemporaryDirectory(prefix="reach-cluster-") as tmp:
         if not restart:
@@ -171,8 +157,9 @@ def main(reach):
             with Server(reach, var_dir=var, extra_args=["--max-live-sessions", "64"]) as one:
                 subject, _ = one.calibrated_subject(one.admin, "CL1", 1)
                 run_fast([one], one.admin, subject["id"], "sqlite_1")
-        with PrivatePostgreSQL(durable=True) as pg, station(tmp, pg, "station-a") as a:
-            with station(tmp, pg, "station-b", a.admin) as b:
+        busy = ["--max-live-sessions", "64"]
+        with PrivatePostgreSQL(durable=True) as pg, station(reach, tmp, "station-a", pg.url, extra_args=busy) as a:
+            with station(reach, tmp, "station-b", pg.url, admin=a.admin, extra_args=busy) as b:
                 subject, _ = a.calibrated_subject(a.admin, "CL2", 1)
                 if restart:
                     soak_restart(pg, [a, b], a.admin, subject["id"])

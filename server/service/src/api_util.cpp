@@ -45,25 +45,35 @@ WireError to_wire(const std::exception& e) {
   return w;
 }
 
+namespace {
+// The members of a wire error, REST body and WebSocket message alike.
+nlohmann::json error_members(const WireError& w) {
+  nlohmann::json m = {{"code", w.code}, {"message", w.message},
+                      {"field", w.field.empty() ? nlohmann::json(nullptr) : nlohmann::json(w.field)}};
+  m.update(w.details);
+  return m;
+}
+}  // namespace
+
 net::Response error_response(const WireError& w) {
-  net::Response r = net::error_response(w.status, w.code, w.message, w.field);
-  if (!w.details.empty()) {
-    nlohmann::json body = nlohmann::json::parse(r.body);
-    body["error"].update(w.details);
-    r.body = wire_text(body);
-  }
+  net::Response r;
+  r.status = w.status;
+  r.body = wire_text({{"error", error_members(w)}});
   if (w.retry_after_s) r.headers.push_back({"Retry-After", std::to_string(*w.retry_after_s)});
   return r;
 }
 
 nlohmann::json error_message(const std::string& code, const std::string& message, const std::string& field) {
-  return {{"type", "error"}, {"code", code}, {"message", message},
-          {"field", field.empty() ? nlohmann::json(nullptr) : nlohmann::json(field)}};
+  WireError w;
+  w.code = code;
+  w.message = message;
+  w.field = field;
+  return error_message(w);
 }
 
 nlohmann::json error_message(const WireError& w) {
-  nlohmann::json m = error_message(w.code, w.message, w.field);
-  m.update(w.details);
+  nlohmann::json m = error_members(w);
+  m["type"] = "error";
   return m;
 }
 

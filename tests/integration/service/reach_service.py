@@ -286,23 +286,43 @@ def experiment_from_db(reach, db):
         return json.loads(out.stdout), f.read()
 
 
+def _postgresql_state(path):
+    """The fields pg_test_server.sh wrote to its state file (url=, base=, or error=)."""
+    with open(path) as f:
+        return dict(line.rstrip("\n").split("=", 1) for line in f if "=" in line)
+
+
+def _create_database(admin_url, name):
+    """CREATE DATABASE name on the server of admin_url: the new database's URL."""
+    r = subprocess.run(["psql", admin_url, "-v", "ON_ERROR_STOP=1", "-q", "-c", "CREATE DATABASE %s" % name],
+                       capture_output=True, text=True)
+    check(r.returncode == 0, "CREATE DATABASE %s: %s" % (name, r.stderr))
+    slash = admin_url.index("/", admin_url.index("://") + 3)
+    q = admin_url.find("?", slash)
+    return admin_url[:slash + 1] + name + ("" if q < 0 else admin_url[q:])
+
+
 def fresh_postgresql_database(prefix):
     """A new, empty database on the PostgreSQL server of the tests' fixture
     (tests/support/pg_test_server.sh, its state file in REACH_TEST_PG_STATE): its URL."""
     state = os.environ.get("REACH_TEST_PG_STATE", "")
     check(state and os.path.exists(state), "no PostgreSQL server: REACH_TEST_PG_STATE=%r (the fixture "
           "db.postgresql_server_start starts one)" % state)
-    with open(state) as f:
-        fields = dict(line.rstrip("\n").split("=", 1) for line in f if "=" in line)
+    fields = _postgresql_state(state)
     check("url" in fields, "the PostgreSQL fixture did not start: %s" % fields.get("error", fields))
-    url = fields["url"]
-    name = "%s_%d" % (prefix, os.getpid())
-    r = subprocess.run(["psql", url, "-v", "ON_ERROR_STOP=1", "-q", "-c", "CREATE DATABASE %s" % name],
-                       capture_output=True, text=True)
-    check(r.returncode == 0, "CREATE DATABASE %s: %s" % (name, r.stderr))
-    slash = url.index("/", url.index("://") + 3)
-    q = url.find("?", slash)
-    return url[:slash + 1] + name + ("" if q < 0 else url[q:])
+    return _create_database(fields["url"], "%s_%d" % (prefix, os.getpid()))
+
+
+def station(reach, parent_dir, name, db, admin=None, extra_args=()):
+    """A server named `name` (--server-id) among several on database `db`, its var directory
+    parent_dir/name; the realtime pauses for an absent operator or stimulus page off. admin:
+    the token of the server that bootstrapped the database (none for the first)."""
+    var = os.path.join(parent_dir, name)
+    os.makedirs(var)
+    srv = Server(reach, var_dir=var, admin=admin, extra_args=[
+        "--var", var, "--server-id", name, "--operator-absent-s", "0", "--stimulus-timeout-s", "0"] + list(extra_args))
+    srv.db = db
+    return srv
 
 
 class PrivatePostgreSQL:
@@ -320,14 +340,10 @@ class PrivatePostgreSQL:
         env = dict(os.environ, REACH_PG_DURABLE="1" if self.durable else "0")
         r = subprocess.run(["bash", self.SCRIPT, "start", self.state, str(os.getpid())], capture_output=True, text=True,
                            env=env)
-        with open(self.state) as f:
-            fields = dict(line.rstrip("\n").split("=", 1) for line in f if "=" in line)
+        fields = _postgresql_state(self.state) if os.path.exists(self.state) else {}
         check(r.returncode == 0 and "url" in fields, "no PostgreSQL server: %s" % (fields.get("error") or r.stderr.strip()))
         self.base = fields["base"]
-        admin = fields["url"]
-        r = subprocess.run(["psql", admin, "-q", "-c", "CREATE DATABASE reach"], capture_output=True, text=True)
-        check(r.returncode == 0, "CREATE DATABASE reach: %s" % r.stderr)
-        self.url = admin.replace("/postgres?", "/reach?", 1)
+        self.url = _create_database(fields["url"], "reach")
         with open(os.path.join(self.base, "data", "postmaster.opts")) as f:
             self.options = shlex.split(f.read())[1:]  # the server's command line, without the binary
         return self

@@ -15,7 +15,7 @@ import time
 
 import websocket
 
-from reach_service import LIVE, Server, check, fresh_postgresql_database, run, scratch_dir, wait_for
+from reach_service import LIVE, check, fresh_postgresql_database, run, scratch_dir, station, wait_for
 
 
 def realtime_session(srv, token, subject_id, seed):
@@ -44,17 +44,9 @@ def check_ws_elsewhere(elsewhere, owner, path, token):
 def main(reach):
     url = fresh_postgresql_database("reach_two_servers")
     with scratch_dir("reach-two-servers-") as tmp:
-        def station(name, admin=None):
-            var = os.path.join(tmp, name)
-            os.makedirs(var)
-            srv = Server(reach, var_dir=var, admin=admin, extra_args=[
-                "--var", var, "--server-id", name, "--operator-absent-s", "0", "--stimulus-timeout-s", "0"])
-            srv.db = url
-            return srv
-
-        with station("station-a") as a:
+        with station(reach, tmp, "station-a", url) as a:
             tok = a.admin
-            with station("station-b", admin=tok) as b:
+            with station(reach, tmp, "station-b", url, admin=tok) as b:
                 # One admin token for the database, made by the first server only.
                 check(os.path.exists(os.path.join(a.var, "admin.token")), "station-a made no admin token")
                 check(not os.path.exists(os.path.join(b.var, "admin.token")), "station-b made a second admin token")
