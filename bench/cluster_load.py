@@ -25,15 +25,6 @@ from reach_service import LIVE, PrivatePostgreSQL, Server, station  # noqa: E402
 N_FAST = int(os.environ.get("REACH_CLUSTER_FAST", "20"))
 
 
-def stored_steps(srv, tok, session_id):
-    """Steps of the session in the store, and the steps its trials' metrics count."""
-    stored = counted = 0
-    for t in srv.call("GET", "/api/v1/trials", tok, params={"session_id": session_id, "limit": 500}).json()["items"]:
-        stored += len(srv.call("GET", "/api/v1/trials/%d" % t["id"], tok).json()["steps"])
-        counted += (t.get("metrics") or {}).get("n_steps", 0)
-    return stored, counted
-
-
 def run_fast(servers, tok, subject_id, label):
     errors, sessions = [], []
     lock = threading.Lock()
@@ -69,9 +60,9 @@ def run_fast(servers, tok, subject_id, label):
     not_finished = sum(1 for _, sid in sessions if ended.get(sid) != "finished")
     stored = counted = 0
     for srv, sid in sessions:
-        a, b = stored_steps(srv, tok, sid)
-        stored += a
-        counted += b
+        keys, n = srv.stored_steps(tok, sid)
+        stored += len(keys)
+        counted += n
     print("cluster_%s_sessions: %d on %d server(s)" % (label, len(sessions), len(servers)))
     print("cluster_%s_wall: %.1f s" % (label, wall))
     print("cluster_%s_not_finished: %d" % (label, not_finished))
@@ -133,9 +124,7 @@ def soak_restart(pg, servers, tok, subject_id):
     rss_after = [srv.memory_kib() for srv in servers]
     n_seen = n_lost = 0
     for srv, sid in sessions:
-        stored = set()
-        for t in srv.call("GET", "/api/v1/trials", tok, params={"session_id": sid, "limit": 500}).json()["items"]:
-            stored |= {(t["id"], s["k"]) for s in srv.call("GET", "/api/v1/trials/%d" % t["id"], tok).json()["steps"]}
+        stored, _ = srv.stored_steps(tok, sid)
         mine = seen.get(sid, set())
         n_seen += len(mine)
         n_lost += len(mine - stored)

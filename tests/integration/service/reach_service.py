@@ -232,6 +232,15 @@ class Server:
         wait_for(lambda: self.session(token, session_id)["state"] == state, timeout_s,
                  what or "session %d %s" % (session_id, state))
 
+    def stored_steps(self, token, session_id):
+        """The session's steps as the store has them, {(trial_id, k)}, and the steps its trials'
+        metrics count."""
+        keys, counted = set(), 0
+        for t in self.call("GET", "/api/v1/trials", token, params={"session_id": session_id, "limit": 500}).json()["items"]:
+            keys |= {(t["id"], st["k"]) for st in self.call("GET", "/api/v1/trials/%d" % t["id"], token).json()["steps"]}
+            counted += (t.get("metrics") or {}).get("n_steps", 0)
+        return keys, counted
+
     def wait_session_end(self, token, session_id, running=LIVE, timeout_s=120, what=None, **call):
         """The session once its state is none of `running`."""
         return self.wait_ended("/api/v1/sessions/%d" % session_id, token, running=running, timeout_s=timeout_s,

@@ -71,9 +71,7 @@ def main(reach):
                     done = m["state"]
             ws.close()
             check(done == "finished", "the session ended %s" % done)
-            stored = set()
-            for t in srv.call("GET", "/api/v1/trials", tok, params={"session_id": s["id"]}).json()["items"]:
-                stored |= {(t["id"], st["k"]) for st in srv.call("GET", "/api/v1/trials/%d" % t["id"], tok).json()["steps"]}
+            stored, _ = srv.stored_steps(tok, s["id"])
             lost = seen - stored
             check(seen and not lost, "%d of the %d steps the client was sent are not stored: %s" % (
                 len(lost), len(seen), sorted(lost)[:5]))
